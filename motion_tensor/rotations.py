@@ -4,7 +4,8 @@ The core stores quaternions as ``(..., 4)`` arrays **w-first** ``(w, x, y, z)``,
 Blender's convention.  :mod:`scipy.spatial.transform` uses ``(x, y, z, w)``;
 :func:`to_scipy` and :func:`from_scipy` are the only conversions between the
 two, and every other function here works on w-first arrays of any leading
-shape, vectorised.
+shape, vectorised.  :func:`quat_to_spinor` views them as complex pairs for
+the forward kinematics.
 
 Examples
 --------
@@ -26,6 +27,7 @@ __all__ = [
     "quat_multiply", "quat_apply", "quat_to_matrix", "matrix_to_quat",
     "quat_log", "quat_exp", "quat_slerp", "quat_mean", "align_signs",
     "make_continuous", "quat_angle", "euler_to_quat", "quat_to_euler",
+    "quat_to_spinor", "spinor_to_quat",
 ]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -44,6 +46,21 @@ def from_scipy(rotation: Rotation, shape: tuple[int, ...] | None = None) -> np.n
     """W-first quaternions ``shape + (4,)`` from a scipy Rotation (flat if ``shape`` is None)."""
     q = np.atleast_2d(rotation.as_quat())[:, _XYZW_TO_WXYZ]
     return q.reshape(tuple(shape) + (4,)) if shape is not None else q
+
+
+def quat_to_spinor(q: np.ndarray) -> np.ndarray:
+    """W-first quaternions ``(..., 4)`` as complex pairs ``(..., 2)``: ``q = a + b j``.
+
+    ``a = w + x i`` and ``b = y + z i`` (the Cayley-Dickson form), so that
+    ``(a1 + b1 j)(a2 + b2 j) = (a1 a2 - b1 conj(b2)) + (a1 b2 + b1 conj(a2)) j``.
+    A view, without a copy, when ``q`` is a C-contiguous float array.
+    """
+    return np.ascontiguousarray(q, dtype=float).view(np.complex128)
+
+
+def spinor_to_quat(s: np.ndarray) -> np.ndarray:
+    """Complex pairs ``(..., 2)`` back to w-first quaternions ``(..., 4)`` (inverse of :func:`quat_to_spinor`)."""
+    return np.ascontiguousarray(s, dtype=np.complex128).view(np.float64)
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:

@@ -6,9 +6,9 @@ translation.  Joints are indexed in the skeleton's order everywhere, parents
 always come before their children, and time is axis 0.  Units are metres and
 seconds; the up axis is the file's (``"y"`` for the files we read).
 
-Forward kinematics runs level by level through the tree, each level one
-vectorised matrix product over all frames, so its cost does not grow with a
-Python loop over frames.
+Forward kinematics runs level by level through the tree, each level a few
+vectorised passes over all its joints and frames, so there is no Python loop
+over frames.
 
 Examples
 --------
@@ -29,7 +29,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import MotionTensorError
-from .rotations import quat_normalize
+from .rotations import quat_normalize, quat_to_spinor, spinor_to_quat
 
 __all__ = ["Skeleton", "Motion"]
 
@@ -140,31 +140,99 @@ class Skeleton:
         """Joint indices grouped by depth (root first); each group depends only on earlier groups."""
         return list(self._levels)
 
-
-def _quaternion_products(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products of joint-major quaternions ``(k, 4, F)``."""
-    aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    out = np.empty(a.shape)
-    out[:, 0] = aw * bw - ax * bx - ay * by - az * bz
-    out[:, 1] = aw * bx + ax * bw + ay * bz - az * by
-    out[:, 2] = aw * by - ax * bz + ay * bw + az * bx
-    out[:, 3] = aw * bz + ax * by - ay * bx + az * bw
-    return out
+    def _plan(self, oriented: np.ndarray) -> tuple[tuple[_Level, ...], np.ndarray]:
+        """The forward-kinematics plan for the joints flagged in ``oriented``, cached."""
+        oriented = np.asarray(oriented, dtype=bool)
+        plans = self.__dict__.setdefault("_plans", {})  # also for skeletons unpickled from before the cache
+        key = oriented.tobytes()
+        if key not in plans:
+            plans[key] = _kinematic_plan(self.parents, self._levels, oriented)
+        return plans[key]
 
 
-def _rotated(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Vectors ``v (k, 3, F or 1)`` rotated by unit quaternions ``q (k, 4, F)``: ``v + w t + u x t``, ``t = 2 u x v``."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
-    tx = 2.0 * (y * vz - z * vy)
-    ty = 2.0 * (z * vx - x * vz)
-    tz = 2.0 * (x * vy - y * vx)
-    out = np.empty((q.shape[0], 3, q.shape[2]))
-    out[:, 0] = vx + w * tx + (y * tz - z * ty)
-    out[:, 1] = vy + w * ty + (z * tx - x * tz)
-    out[:, 2] = vz + w * tz + (x * ty - y * tx)
-    return out
+def _rows(index: Sequence[int]) -> slice | np.ndarray:
+    """``index`` as a slice when it is one row repeated or a run of rows (no gather), else an array."""
+    index = np.asarray(index, dtype=np.int64)
+    if len(index) and np.all(index == index[0]):
+        return slice(int(index[0]), int(index[0]) + 1)  # broadcasts over the level
+    if len(index) and np.all(np.diff(index) == 1):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
+
+
+@dataclass(frozen=True)
+class _Level:
+    """One tree level of the forward kinematics, with its gathers precomputed."""
+
+    joints: np.ndarray                    # the level's joints (skeleton order)
+    joint_parents: np.ndarray             # their parents (skeleton order)
+    parent_rows: slice | np.ndarray       # the parents' rows of the orientation array
+    oriented_rows: slice                  # rows receiving an orientation at this level
+    oriented_joints: slice | np.ndarray   # those joints' rows of the local rotations
+    oriented_parent_rows: slice | np.ndarray
+
+
+def _kinematic_plan(parents: np.ndarray, levels: list[np.ndarray], oriented: np.ndarray
+                    ) -> tuple[tuple[_Level, ...], np.ndarray]:
+    """Levels below the root, and the orientation row of each joint.
+
+    Orientation rows follow the levels, oriented joints first and siblings
+    together, so that each level writes one run of rows and reads its
+    parents' rows as a run where the tree allows it.
+    """
+    row = np.zeros(len(parents), dtype=np.int64)
+    plan = []
+    next_row = 1
+    for level in levels[1:]:
+        level = np.array(sorted(level, key=lambda j: (not oriented[j], row[parents[j]])),
+                         dtype=np.int64)
+        row[level] = np.arange(next_row, next_row + len(level))
+        n_oriented = int(np.count_nonzero(oriented[level]))
+        plan.append(_Level(
+            joints=level, joint_parents=parents[level], parent_rows=_rows(row[parents[level]]),
+            oriented_rows=slice(next_row, next_row + n_oriented),
+            oriented_joints=_rows(level[:n_oriented]),
+            oriented_parent_rows=_rows(row[parents[level[:n_oriented]]])))
+        next_row += len(level)
+    return tuple(plan), row
+
+
+def _compose(a: np.ndarray, b: np.ndarray, local: np.ndarray, out: np.ndarray) -> None:
+    """``out = (a + b j) local``, spinors: ``a, b (k, F)``, ``local, out (k, 2, F)``."""
+    np.multiply(a, local[:, 0], out=out[:, 0])
+    scratch = np.conjugate(local[:, 1])
+    scratch *= b
+    out[:, 0] -= scratch
+    np.multiply(a, local[:, 1], out=out[:, 1])
+    np.conjugate(local[:, 0], out=scratch)
+    scratch *= b
+    out[:, 1] += scratch
+
+
+def _rotate(a: np.ndarray, b: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectors ``v (k, 3)`` or ``(k, 3, F)`` rotated by unit spinors ``(a, b)``: ``x (k, F)`` and ``y + z i (k, F)``.
+
+    With ``p = y + z i``, ``x' = x (|a|^2 - |b|^2) + 2 Im(a conj(b) p)`` and
+    ``p' = a^2 p + b^2 conj(p) - 2 i x a b``, evaluated as
+    ``x' = 2 Im(a conj(b p̄ - i x a)) - x`` (unit spinors) and
+    ``p' = a (a p - 2 i x b) + b (b p̄)`` to share products.
+    """
+    x = v[:, 0, None] if v.ndim == 2 else v[:, 0]
+    p = v[:, 1, None] + 1j * v[:, 2, None] if v.ndim == 2 else v[:, 1] + 1j * v[:, 2]
+    bp = b * np.conjugate(p)
+    scratch = a * (-1j * x)
+    scratch += bp
+    np.conjugate(scratch, out=scratch)
+    scratch *= a
+    x_rotated = scratch.imag * 2.0
+    x_rotated -= x
+    p_rotated = a * p
+    np.multiply(b, -2j * x, out=scratch)
+    p_rotated += scratch
+    p_rotated *= a
+    bp *= b
+    p_rotated += bp
+    return x_rotated, p_rotated
 
 
 def _tree_levels(parents: np.ndarray) -> list[np.ndarray]:
@@ -279,40 +347,58 @@ class Motion:
         return np.broadcast_to(self.skeleton.offsets, (self.n_frames,) + self.skeleton.offsets.shape)
 
     def _forward_kinematics(self, all_rotations: bool = False, end_sites: Sequence[int] = ()
-                            ) -> tuple[np.ndarray, np.ndarray]:
-        """World orientations ``(J, 4, F)`` and points ``(J + E, 3, F)``, joint-major.
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World orientations, their rows, and points ``(J + E, F, 3)``.
 
-        Points are the joint origins, then the end sites of the joints listed in
-        ``end_sites``.  Joint-major arrays with time last make each tree level
-        one block gather and a few dozen elementwise products over all its
-        joints and frames; the public methods transpose back.  Orientations
-        of leaves without a requested end site are only filled in when
-        ``all_rotations`` is set, since no point needs them.
+        Orientations are spinors ``(J, 2, F)`` (see
+        :func:`~motion_tensor.rotations.quat_to_spinor`) in the plan's row
+        order, ``rows[j]`` being joint ``j``'s row.  Points are the joint
+        origins, then the end sites of the joints in ``end_sites``.  Time is
+        last so that each tree level is a few passes over contiguous rows;
+        complex arithmetic does four to six flops per pass, which halves the
+        passes of real quaternion arithmetic.  Orientations of leaves without
+        a requested end site are only computed with ``all_rotations``, since
+        no point needs them.
         """
         skel = self.skeleton
         end_joints = np.asarray(end_sites, dtype=np.int64).reshape(-1)
         missing = [skel.names[j] for j in end_joints if j not in skel.end_sites]
         if missing:
             raise MotionTensorError(f"joints without an end site: {missing}")
-        needed = np.ones(skel.n_joints, dtype=bool) if all_rotations else skel.has_children.copy()
-        needed[end_joints] = True
-        local = np.ascontiguousarray(self.rotations.transpose(1, 2, 0))
-        world = np.empty_like(local)
-        pos = np.empty((skel.n_joints + len(end_joints), 3, self.n_frames))
+        oriented = np.ones(skel.n_joints, dtype=bool) if all_rotations else skel.has_children.copy()
+        oriented[end_joints] = True
+        plan, rows = skel._plan(oriented)
+        n_joints, n_frames = skel.n_joints, self.n_frames
+        # One workspace block: freeing it whole keeps numpy's temporaries in reused heap memory.
+        work = np.empty((4 * n_joints, n_frames), dtype=np.complex128)
+        local = work[:2 * n_joints].reshape(n_joints, 2, n_frames)
+        local[...] = quat_to_spinor(self.rotations).transpose(1, 2, 0)
+        world = work[2 * n_joints:].reshape(n_joints, 2, n_frames)
         world[0] = local[0]
-        pos[0] = self.root_translation.T
+        points = np.empty((n_joints + len(end_joints), n_frames, 3))
+        points[0] = self.root_translation
+        x, yz = points[..., 0], points[..., 1:].view(np.complex128)[..., 0]
         animated = None if self.offsets is None else self.offsets.transpose(1, 2, 0)
-        for level in skel.level_order()[1:]:
-            parent = skel.parents[level]
-            inner = level[needed[level]]
-            if len(inner):
-                world[inner] = _quaternion_products(world[skel.parents[inner]], local[inner])
-            offset = skel.offsets[level][:, :, None] if animated is None else animated[level]
-            pos[level] = pos[parent] + _rotated(world[parent], offset)
+
+        def place(targets, anchors, parent_rows, vectors):
+            parent = world[parent_rows]
+            x_rotated, yz_rotated = _rotate(parent[:, 0], parent[:, 1], vectors)
+            x_rotated += x[anchors]
+            x[targets] = x_rotated
+            yz_rotated += yz[anchors]
+            yz[targets] = yz_rotated
+
+        for level in plan:
+            if level.oriented_rows.stop > level.oriented_rows.start:
+                parent = world[level.oriented_parent_rows]
+                _compose(parent[:, 0], parent[:, 1], local[level.oriented_joints],
+                         world[level.oriented_rows])
+            offsets = skel.offsets[level.joints] if animated is None else animated[level.joints]
+            place(level.joints, level.joint_parents, level.parent_rows, offsets)
         if len(end_joints):
-            tips = np.stack([skel.end_sites[j] for j in end_joints])[:, :, None]
-            pos[skel.n_joints:] = pos[end_joints] + _rotated(world[end_joints], tips)
-        return world, pos
+            tips = np.stack([skel.end_sites[j] for j in end_joints])
+            place(slice(n_joints, None), end_joints, rows[end_joints], tips)
+        return world, rows, points
 
     def positions(self, end_sites: Sequence[int] = ()) -> np.ndarray:
         """World joint origins ``(F, J, 3)`` in metres.
@@ -321,11 +407,12 @@ class Motion:
         the joint origins, in that order: ``(F, J + len(end_sites), 3)`` from
         one kinematics pass.
         """
-        return self._forward_kinematics(end_sites=end_sites)[1].transpose(2, 0, 1)
+        return self._forward_kinematics(end_sites=end_sites)[2].transpose(1, 0, 2)
 
     def world_rotations(self) -> np.ndarray:
         """World joint orientations ``(F, J, 4)``, w-first unit quaternions."""
-        return self._forward_kinematics(all_rotations=True)[0].transpose(2, 0, 1)
+        world, rows, _ = self._forward_kinematics(all_rotations=True)
+        return spinor_to_quat(world[rows].transpose(2, 0, 1))
 
     def end_site_positions(self) -> dict[int, np.ndarray]:
         """World positions ``(F, 3)`` of each end site, keyed by its joint."""

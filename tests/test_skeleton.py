@@ -9,7 +9,7 @@ from motion_tensor import rotations as rot
 
 def random_motion(seed=0, n_frames=40, n_joints=12, animated_offsets=False):
     rng = np.random.default_rng(seed)
-    parents = [-1] + [int(rng.integers(0, j)) for j in range(1, n_joints)]
+    parents = [-1] + [int(rng.integers(max(0, j - 1 - seed), j)) for j in range(1, n_joints)]
     skel = Skeleton(names=[f"j{i}" for i in range(n_joints)], parents=parents,
                     offsets=rng.normal(size=(n_joints, 3)), end_sites={n_joints - 1: [0, 0.1, 0]})
     offsets = rng.normal(size=(n_frames, n_joints, 3)) if animated_offsets else None
@@ -32,16 +32,22 @@ def reference_fk(motion, frame):
 
 
 @pytest.mark.parametrize("animated", [False, True])
-def test_positions_and_world_rotations_match_reference(animated):
-    motion = random_motion(animated_offsets=animated)
+@pytest.mark.parametrize("seed, n_joints", [(0, 12), (1, 1), (2, 2), (3, 31), (12, 31)])
+def test_positions_and_world_rotations_match_reference(animated, seed, n_joints):
+    # Seed s draws each parent among the s + 1 joints before it: chains, forks and bushes.
+    motion = random_motion(seed=seed, n_joints=n_joints, animated_offsets=animated)
     positions, world_q = motion.positions(), motion.world_rotations()
+    assert positions.shape == (40, n_joints, 3) and world_q.shape == (40, n_joints, 4)
     for frame in (0, 17, 39):
         world, pos = reference_fk(motion, frame)
         assert np.allclose(positions[frame], pos, atol=1e-12)
         expected = np.stack([rot.from_scipy(w)[0] for w in world])
         assert np.allclose(rot.align_signs(world_q[frame], expected), expected, atol=1e-12)
-    tip = motion.end_site_positions()[11]
-    assert np.allclose(tip[5], positions[5, 11] + rot.quat_apply(world_q[5, 11], [0, 0.1, 0]))
+    last = n_joints - 1
+    tip = motion.end_site_positions()[last]
+    assert np.allclose(tip[5], positions[5, last] + rot.quat_apply(world_q[5, last], [0, 0.1, 0]))
+    with_tip = motion.positions(end_sites=[last])
+    assert np.array_equal(with_tip[:, :n_joints], positions) and np.allclose(with_tip[:, -1], tip)
 
 
 def test_rest_pose_and_slicing():
