@@ -174,6 +174,15 @@ def test_multiscale_stays_near_optimal_on_smooth_inputs(dims, sigma):
         assert cost <= 1.01 * dtw_path(V, W)[1]
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_multiscale_keeps_the_alignment_of_unrelated_walks(seed):
+    # Independent walks: the 3.75 Hz costs say little about the 120 Hz ones.  With one 5 %
+    # margin at every coarse level, seed 0 ended 7.9 % above the optimum (seed 1: 1.3 %).
+    rng = np.random.default_rng(seed)
+    V, W = smooth_walk(rng, 2000, 3, 3), smooth_walk(rng, 2000, 3, 3)
+    assert multiscale_dtw_path(V, W, fps=120)[1] <= 1.02 * dtw_path(V, W)[1]
+
+
 def test_multiscale_recovers_a_pure_time_warp_and_touches_a_band_only(monkeypatch):
     rng = np.random.default_rng(7)
     V = smooth_walk(rng, 3000, 6, 6)

@@ -574,7 +574,9 @@ def multiscale_dtw_path(V, W, fps: float, levels: int = 6, coarsest_hz: float = 
     of the pairs more than 1 % above the optimum (worst 1.21x).  Here, on the
     coarse levels, the band covers every cell whose through cost (cheapest
     path via the cell, from a forward and a backward pass) is within
-    ``1 + tolerance`` of that level's optimum, i.e. all competing alignments;
+    ``1 + tolerance`` of that level's optimum at 1/4 of the full rate, and
+    a margin doubling with each coarser level above it (heavier averaging
+    says less about the fine costs), i.e. all competing alignments;
     only the step from half rate to full rate, where the cost landscapes
     agree, follows the optimal path.  At full rate the band is widened
     (doubling the radius, up to ``max_widenings`` times) wherever the path
@@ -601,7 +603,8 @@ def multiscale_dtw_path(V, W, fps: float, levels: int = 6, coarsest_hz: float = 
         around the projected band (a quarter of it around the near-optimal
         cells handed to the half-rate level).
     tolerance : float
-        Relative cost margin of the alignments a coarse level passes on.
+        Relative cost margin of the alignments the quarter-rate level passes
+        on; each coarser level uses twice the margin of the one below.
     max_widenings : int
         How often a level may be re-solved in a wider neighbourhood.
 
@@ -642,7 +645,8 @@ def multiscale_dtw_path(V, W, fps: float, levels: int = 6, coarsest_hz: float = 
     band = _Band.full(len(pyramid[-1][0]), len(pyramid[-1][1]))
     for level in range(n_levels - 1, 0, -1):
         if level > 1:
-            first, last = _near_optimal_spans(*pyramid[level], band, tolerance)
+            # the coarser the level, the less its costs say about the fine ones: double the margin
+            first, last = _near_optimal_spans(*pyramid[level], band, tolerance * 2.0 ** (level - 2))
         else:
             # at half the full rate the landscapes agree: the optimal path's neighbourhood suffices
             first, last = _row_spans(_solve_band(*pyramid[level], band), band.n)
