@@ -79,13 +79,13 @@ def bench_build(package, paths) -> float:
 
 def bench_slider(package, n_frames: int) -> float:
     """Median time of one slider change with Live on, for a model of ``n_frames`` frames."""
-    model_ops = package.operators.model
+    store = package.operators.scene_model
     bridge = package.operators.bridge
     scene = bpy.context.scene
     settings = scene.motion_tensor
     settings.n_frames = n_frames
     bpy.ops.motion_tensor.build_model()
-    n_frames = model_ops.scene_model(scene).tensor.n_frames
+    n_frames = store.scene_model(scene).tensor.n_frames
     settings.live = True
     target = settings.target
     live_action = target.animation_data.action
@@ -99,8 +99,8 @@ def bench_slider(package, n_frames: int) -> float:
     median, worst, cpu = median_time(move_slider, 100)
     assert target.animation_data.action == live_action, "the slider replaced the Action instead of rewriting it"
     n_bones = len(target.data.bones)
-    model = model_ops.working_model(scene)
-    motion = model.synthesize(model_ops.weights_of(scene), skeleton=model.tensor.reference_skeleton)
+    model = store.working_model(scene)
+    motion = model.synthesize(store.weights_of(scene), skeleton=model.tensor.reference_skeleton)
 
     def new_action():
         action = bridge.write_action(target, motion, name="bench new action")

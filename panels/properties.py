@@ -127,7 +127,7 @@ class MotionTensorSceneProperties(bpy.types.PropertyGroup):
         ('impute', "Impute", "Fill missing cells by low-rank imputation")])
     mode_ranks: CollectionProperty(type=MotionTensorModeRank, name="Ranks")
 
-    # the built model (its bytes live in scene["motion_tensor_model"], see operators/model.py)
+    # the built model (its bytes live in scene["motion_tensor_model"], see operators/scene_model.py)
     model_hash: StringProperty(name="Model Hash", options={'HIDDEN'},
                                description="Content hash of the model packed in this scene")
     tensor_shape: StringProperty(name="Tensor Shape")

@@ -7,6 +7,7 @@ packed inside the .blend at the same time.
 """
 
 import csv
+import hashlib
 import json
 
 import bpy
@@ -46,8 +47,8 @@ def built_blend(extension, mocap_dir, tmp_path_factory):
 def scene(registered, built_blend):
     """The built scene, freshly reopened, with the in-memory model cache emptied."""
     bpy.ops.wm.open_mainfile(filepath=str(built_blend))
-    registered.operators.model._models.clear()
-    registered.operators.model._working.clear()
+    registered.operators.scene_model._models.clear()
+    registered.operators.scene_model._working.clear()
     return bpy.context.scene
 
 
@@ -57,15 +58,21 @@ def ops(registered):
     return registered.operators.model
 
 
+@pytest.fixture
+def store(registered):
+    """``operators.scene_model`` of the installed extension: the model packed in the scene."""
+    return registered.operators.scene_model
+
+
 def expected_heads(bridge, obj, motion, frames):
     names = [b.name for b in obj.pose.bones]
     positions = motion.positions()[np.asarray(frames) - 1][:, [motion.skeleton.names.index(n) for n in names]]
     return bridge.to_blender_space(positions, motion.skeleton.up_axis) + np.array(obj.matrix_world.translation)
 
 
-def test_build_fills_the_panel_state(scene, ops):
+def test_build_fills_the_panel_state(scene, store):
     settings = scene.motion_tensor
-    model = ops.scene_model(scene)
+    model = store.scene_model(scene)
     assert model.tensor.modes == ("frame", "dof", "actor", "style", "repetition")
     assert model.tensor.data.shape[1:] == (119, 2, 2, 2)
     assert settings.tensor_shape.startswith(f"frame {model.tensor.n_frames} x dof 119 x actor 2")
@@ -94,8 +101,8 @@ def test_build_reports_missing_cells_and_changes_nothing(registered, mocap_dir):
     assert not bpy.context.scene.motion_tensor.weights
 
 
-def test_one_hot_sliders_reproduce_the_reconstruction(scene, ops, bridge):
-    model = ops.scene_model(scene)
+def test_one_hot_sliders_reproduce_the_reconstruction(scene, bridge, store):
+    model = store.scene_model(scene)
     for cell in ({"actor": "bd", "style": "grabHighR", "repetition": 1},
                  {"actor": "bk", "style": "depositFloorR", "repetition": 2}):
         weights = {mode: {label: 1.0} for mode, label in cell.items()}
@@ -109,11 +116,11 @@ def test_one_hot_sliders_reproduce_the_reconstruction(scene, ops, bridge):
         np.testing.assert_allclose(keyed.root_translation, reconstruction.root_translation, atol=TOLERANCE)
 
 
-def test_synthesized_pose_equals_core_synthesis(scene, ops, bridge):
+def test_synthesized_pose_equals_core_synthesis(scene, ops, bridge, store):
     weights = {"style": {"grabHighR": 0.7, "depositFloorR": 0.3}, "actor": {"bd": 1.2, "bk": -0.2}}
     assert bpy.ops.motion_tensor.synthesize(weights=json.dumps(weights)) == {'FINISHED'}
     target = scene.motion_tensor.target
-    model = ops.scene_model(scene)
+    model = store.scene_model(scene)
     motion = model.synthesize(weights, skeleton=model.tensor.reference_skeleton)  # the target's
     frames = [1, motion.n_frames // 3, motion.n_frames // 2, motion.n_frames]
     heads = evaluated_heads(target, frames)
@@ -122,9 +129,9 @@ def test_synthesized_pose_equals_core_synthesis(scene, ops, bridge):
     assert stored["style"] == pytest.approx({"depositFloorR": 0.3, "grabHighR": 0.7})
 
 
-def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, bridge):
+def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, bridge, store):
     settings = scene.motion_tensor
-    assert not ops._models  # nothing cached: the model comes from the bytes in the .blend
+    assert not store._models  # nothing cached: the model comes from the bytes in the .blend
     settings.live = True
     action = settings.target.animation_data.action
     assert action.get(ops.LIVE_PROPERTY)
@@ -133,7 +140,7 @@ def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, br
     style["depositFloorR"].weight = 0.0
     assert settings.target.animation_data.action == action  # rewritten, not replaced
     keyed = bridge.motion_from_action(settings.target)
-    expected = ops.scene_model(scene).synthesize({"style": {"grabHighR": 1.0, "depositFloorR": 0.0}})
+    expected = store.scene_model(scene).synthesize({"style": {"grabHighR": 1.0, "depositFloorR": 0.0}})
     np.testing.assert_allclose(np.abs(np.sum(keyed.rotations * expected.rotations, axis=-1)), 1.0,
                                atol=TOLERANCE)
     # the pose on screen follows without a frame change: the rewrite tags the depsgraph
@@ -143,7 +150,7 @@ def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, br
     style["depositFloorR"].weight = 1.0
     evaluated = settings.target.evaluated_get(bpy.context.evaluated_depsgraph_get())
     heads = np.array([b.head for b in evaluated.pose.bones])[None] + np.array(settings.target.matrix_world.translation)
-    model = ops.scene_model(scene)
+    model = store.scene_model(scene)
     deposit = model.synthesize({"style": {"grabHighR": 0.0, "depositFloorR": 1.0}},
                                skeleton=model.tensor.reference_skeleton)
     np.testing.assert_allclose(heads, expected_heads(bridge, settings.target, deposit, [frame]), atol=TOLERANCE)
@@ -156,19 +163,19 @@ def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, br
     # a rank change goes through the same path, with the truncated model
     ranks = {r.name: r for r in settings.mode_ranks}
     ranks["dof"].rank = 12
-    truncated = ops.scene_model(scene).truncate({"dof": 12}).synthesize(
+    truncated = store.scene_model(scene).truncate({"dof": 12}).synthesize(
         {"style": {"grabHighR": 0.0, "depositFloorR": 1.0}})
     keyed = bridge.motion_from_action(settings.target)
     np.testing.assert_allclose(np.abs(np.sum(keyed.rotations * truncated.rotations, axis=-1)), 1.0,
                                atol=TOLERANCE)
 
 
-def test_compare_shows_original_and_reconstruction_with_e_mot(scene, ops, registered):
+def test_compare_shows_original_and_reconstruction_with_e_mot(scene, ops, registered, store):
     e_mot = registered.motion_tensor.tensor.metrics.e_mot
     settings = scene.motion_tensor
     assert bpy.ops.motion_tensor.compare(clip_index=2, ranks="frame=10 dof=20") == {'FINISHED'}
     clip = settings.clips[2]
-    model = ops.scene_model(scene)
+    model = store.scene_model(scene)
     cell = {"actor": clip.actor, "style": clip.style, "repetition": int(clip.repetition)}
     expected = e_mot(model.tensor.motion(cell), model.truncate({"frame": 10, "dof": 20}).reconstruct(cell))
     assert settings.compare_e_mot == pytest.approx(expected, rel=1e-5)
@@ -253,7 +260,7 @@ def test_ratings_export_to_csv(scene, tmp_path):
     assert rows[0]["actor"] == settings.clips[1].actor
 
 
-def test_save_and_load_model_files(scene, ops, tmp_path):
+def test_save_and_load_model_files(scene, tmp_path, store):
     path = tmp_path / "model.npz"
     assert bpy.ops.motion_tensor.save_model(filepath=str(path)) == {'FINISHED'}
     digest = scene.motion_tensor.model_hash
@@ -266,8 +273,8 @@ def test_save_and_load_model_files(scene, ops, tmp_path):
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     assert bpy.ops.motion_tensor.load_model(filepath=str(path)) == {'FINISHED'}
-    loaded = ops.scene_model(scene)
-    assert np.array_equal(loaded.tensor.data, ops._models[digest].tensor.data)
+    loaded = store.scene_model(scene)
+    assert np.array_equal(loaded.tensor.data, store._models[digest].tensor.data)
     assert scene.motion_tensor.target is not None and len(scene.motion_tensor.weights) == 6
     assert bpy.ops.motion_tensor.synthesize(weights='{"actor": {"bk": 1}}') == {'FINISHED'}
     assert scene.motion_tensor.target.animation_data.action.name.startswith("Synth bk")
@@ -381,7 +388,7 @@ def test_readme_core_script_runs(clip_folder, tmp_path):
     assert (out / "motion_model.npz").stat().st_size > 10_000
 
 
-def test_undo_and_redo_keep_model_and_sliders_together(scene, ops, bridge):
+def test_undo_and_redo_keep_model_and_sliders_together(scene, bridge, store):
     bpy.ops.ed.undo_push(message="quaternion model")
     quaternion_hash = scene.motion_tensor.model_hash
     bpy.context.scene.motion_tensor.representation = 'euler'
@@ -390,17 +397,17 @@ def test_undo_and_redo_keep_model_and_sliders_together(scene, ops, bridge):
     euler_hash = bpy.context.scene.motion_tensor.model_hash
     assert euler_hash != quaternion_hash
     # the rebuilt model's bytes replaced the first ones whole: decode them without the cache
-    packed = bytes(bpy.context.scene[ops.MODEL_PROPERTY])
-    assert ops.hashlib.sha1(packed).hexdigest() == euler_hash
-    assert ops.model_from_bytes(packed).tensor.n_dofs == 62
+    packed = bytes(bpy.context.scene[store.MODEL_PROPERTY])
+    assert hashlib.sha1(packed).hexdigest() == euler_hash
+    assert store.model_from_bytes(packed).tensor.n_dofs == 62
     for step, expected_hash, expected_dofs in ((bpy.ops.ed.undo, quaternion_hash, 119),
                                                (bpy.ops.ed.redo, euler_hash, 62)):
         assert step() == {'FINISHED'}
         scene = bpy.context.scene  # undo replaces the data: fetch everything again
         settings = scene.motion_tensor
         assert settings.model_hash == expected_hash
-        assert ops.hashlib.sha1(bytes(scene[ops.MODEL_PROPERTY])).hexdigest() == expected_hash
-        model = ops.scene_model(scene)
+        assert hashlib.sha1(bytes(scene[store.MODEL_PROPERTY])).hexdigest() == expected_hash
+        model = store.scene_model(scene)
         assert model.tensor.n_dofs == expected_dofs
         assert [r.maximum for r in settings.mode_ranks if r.name == "dof"] == [expected_dofs]
         settings.live = True
@@ -432,7 +439,7 @@ def test_readme_shows_the_tested_scripts():
         assert body in readme, f"README's copy of {name} is out of date"
 
 
-def test_failed_rebuild_keeps_the_model_and_sliders(scene, ops):
+def test_failed_rebuild_keeps_the_model_and_sliders(scene):
     settings = scene.motion_tensor
     before = (settings.model_hash, settings.tensor_shape, [(w.name, w.weight) for w in settings.weights],
               len(bpy.data.objects), len(bpy.data.actions), settings.target.name)
