@@ -26,7 +26,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 from pathlib import Path
 
 # One BLAS thread before numpy loads: the machine's cores are shared, and a second
@@ -40,6 +39,7 @@ sys.path.insert(0, str(REPO_ROOT))
 
 import motion_tensor as mt  # noqa: E402  (the repository root is put on the path first)
 from motion_tensor.physics import FEATURE_PRESETS  # noqa: E402
+from motion_tensor.report import run_times  # noqa: E402
 
 TARGET_MS = 30.0
 N_FRAMES = 3000
@@ -52,13 +52,7 @@ def median_seconds(function, repeats: int) -> tuple[float, float, float]:
 
     On a shared machine the wall clock includes waiting for a core; the CPU time
     and the fastest run are closer to what the call costs when it has one."""
-    function()   # warm caches (segment map per skeleton, imports)
-    wall, cpu = [], []
-    for _ in range(repeats):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        function()
-        wall.append(time.perf_counter() - start)
-        cpu.append(time.process_time() - start_cpu)
+    wall, cpu = run_times(function, repeats)   # after a warm-up call (segment maps, imports)
     return statistics.median(wall), statistics.median(cpu), min(wall)
 
 

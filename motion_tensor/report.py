@@ -219,12 +219,8 @@ def data_mode_curve(tensor: MotionTensor) -> list[tuple[int, float, float]]:
             for r in range(1, model.full_ranks["data"] + 1)]
 
 
-def median_times(function: Callable, repeats: int = 7) -> tuple[float, float]:
-    """Median wall-clock and process CPU seconds of ``function()`` after a warm-up call.
-
-    On a shared machine the wall clock includes waiting for a core; the CPU
-    time is what the call costs when it has one (summed over BLAS threads).
-    """
+def run_times(function: Callable, repeats: int = 7) -> tuple[list[float], list[float]]:
+    """Wall-clock and process CPU seconds of each of ``repeats`` calls, after a warm-up call."""
     function()
     wall, cpu = [], []
     for _ in range(repeats):
@@ -232,6 +228,16 @@ def median_times(function: Callable, repeats: int = 7) -> tuple[float, float]:
         function()
         wall.append(time.perf_counter() - start)
         cpu.append(time.process_time() - start_cpu)
+    return wall, cpu
+
+
+def median_times(function: Callable, repeats: int = 7) -> tuple[float, float]:
+    """Median wall-clock and process CPU seconds of ``function()`` after a warm-up call.
+
+    On a shared machine the wall clock includes waiting for a core; the CPU
+    time is what the call costs when it has one (summed over BLAS threads).
+    """
+    wall, cpu = run_times(function, repeats)
     return statistics.median(wall), statistics.median(cpu)
 
 
