@@ -190,7 +190,18 @@ def _active_motion_tensor_armature(context):
         and obj.animation_data.action else None
 
 
-class MOTION_TENSOR_OT_export_bvh(bpy.types.Operator, ExportHelper):
+class _NeedsClipArmature:
+    """Operator mixin: available when the active object is a MotionTensor armature with an Action."""
+
+    @classmethod
+    def poll(cls, context):
+        if _active_motion_tensor_armature(context) is None:
+            cls.poll_message_set("Make an armature imported by MotionTensor, with an Action, active")
+            return False
+        return True
+
+
+class MOTION_TENSOR_OT_export_bvh(_NeedsClipArmature, bpy.types.Operator, ExportHelper):
     """Export the active MotionTensor armature's Action as a BVH file"""
 
     bl_idname = "motion_tensor.export_bvh"
@@ -199,13 +210,6 @@ class MOTION_TENSOR_OT_export_bvh(bpy.types.Operator, ExportHelper):
 
     filename_ext = ".bvh"
     filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
-
-    @classmethod
-    def poll(cls, context):
-        if _active_motion_tensor_armature(context) is None:
-            cls.poll_message_set("Make an armature imported by MotionTensor, with an Action, active")
-            return False
-        return True
 
     def execute(self, context):
         from ..motion_tensor.formats.bvh import save_bvh
@@ -268,7 +272,7 @@ class MOTION_TENSOR_OT_set_labels(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MOTION_TENSOR_OT_show_features(bpy.types.Operator):
+class MOTION_TENSOR_OT_show_features(_NeedsClipArmature, bpy.types.Operator):
     """Show the whole-body centre of mass as an animated Empty, with its acceleration as F-curves.
 
     In the Graph Editor the Empty's com_acceleration_z curve is the paper's
@@ -278,13 +282,6 @@ class MOTION_TENSOR_OT_show_features(bpy.types.Operator):
     bl_idname = "motion_tensor.show_features"
     bl_label = "Show Physics Features"
     bl_options = {'REGISTER', 'UNDO'}
-
-    @classmethod
-    def poll(cls, context):
-        if _active_motion_tensor_armature(context) is None:
-            cls.poll_message_set("Make an armature imported by MotionTensor, with an Action, active")
-            return False
-        return True
 
     def execute(self, context):
         from ..motion_tensor.errors import MotionTensorError

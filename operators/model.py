@@ -168,6 +168,17 @@ def ranks_changed(scene) -> None:
     synthesis_settings_changed(scene)
 
 
+class _NeedsModel:
+    """Operator mixin: available once the scene holds a model."""
+
+    @classmethod
+    def poll(cls, context):
+        if not has_model(context.scene):
+            cls.poll_message_set("Build or load a model first")
+            return False
+        return True
+
+
 # --- building ------------------------------------------------------------------------------------
 
 def _label(text: str):
@@ -249,7 +260,7 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MOTION_TENSOR_OT_synthesize(bpy.types.Operator):
+class MOTION_TENSOR_OT_synthesize(_NeedsModel, bpy.types.Operator):
     """Synthesize a motion from the sliders' weights as a new Action on the target armature"""
 
     bl_idname = "motion_tensor.synthesize"
@@ -262,13 +273,6 @@ class MOTION_TENSOR_OT_synthesize(bpy.types.Operator):
                     'these sliders first (entries of a named mode not given get 0)')
     action_name: StringProperty(name="Action Name", options={'SKIP_SAVE'},
                                 description="Name of the new Action (default: after the weights)")
-
-    @classmethod
-    def poll(cls, context):
-        if not has_model(context.scene):
-            cls.poll_message_set("Build or load a model first")
-            return False
-        return True
 
     def execute(self, context):
         scene = context.scene
@@ -349,7 +353,7 @@ def show_comparison(context, clip, ranks: dict, created: list):
     return objects, error
 
 
-class MOTION_TENSOR_OT_compare(bpy.types.Operator):
+class MOTION_TENSOR_OT_compare(_NeedsModel, bpy.types.Operator):
     """Show a clip and its reconstruction at reduced ranks side by side (or overlaid), with E_mot"""
 
     bl_idname = "motion_tensor.compare"
@@ -361,13 +365,6 @@ class MOTION_TENSOR_OT_compare(bpy.types.Operator):
     ranks: StringProperty(name="Ranks", options={'SKIP_SAVE'},
                           description="Ranks such as 'frame=30 dof=26'; empty: the Compare panel's "
                                       "ranks (modes not named keep full rank)")
-
-    @classmethod
-    def poll(cls, context):
-        if not has_model(context.scene):
-            cls.poll_message_set("Build or load a model first")
-            return False
-        return True
 
     def execute(self, context):
         from ..motion_tensor.errors import MotionTensorError
@@ -398,7 +395,7 @@ def _parse_frames(text: str, scene) -> list[int]:
     return frames
 
 
-class MOTION_TENSOR_OT_render_comparison(bpy.types.Operator):
+class MOTION_TENSOR_OT_render_comparison(_NeedsModel, bpy.types.Operator):
     """Render original | reconstruction | synthesis with Workbench into one PNG (one row per frame)"""
 
     bl_idname = "motion_tensor.render_comparison"
@@ -412,13 +409,6 @@ class MOTION_TENSOR_OT_render_comparison(bpy.types.Operator):
                            description="Frames to render, e.g. '1 40 80'; empty: the current frame")
     resolution: IntProperty(name="Panel Size", default=360, min=64, max=4096,
                             description="Width and height of each panel in pixels")
-
-    @classmethod
-    def poll(cls, context):
-        if not has_model(context.scene):
-            cls.poll_message_set("Build or load a model first")
-            return False
-        return True
 
     def invoke(self, context, event):
         context.window_manager.fileselect_add(self)
@@ -532,7 +522,7 @@ class MOTION_TENSOR_OT_export_ratings(bpy.types.Operator, ExportHelper):
 
 # --- model files ---------------------------------------------------------------------------------
 
-class MOTION_TENSOR_OT_save_model(bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_save_model(_NeedsModel, bpy.types.Operator, ExportHelper):
     """Save the scene's motion model as a .npz model file"""
 
     bl_idname = "motion_tensor.save_model"
@@ -541,13 +531,6 @@ class MOTION_TENSOR_OT_save_model(bpy.types.Operator, ExportHelper):
 
     filename_ext = ".npz"
     filter_glob: StringProperty(default="*.npz", options={'HIDDEN'})
-
-    @classmethod
-    def poll(cls, context):
-        if not has_model(context.scene):
-            cls.poll_message_set("Build or load a model first")
-            return False
-        return True
 
     def execute(self, context):
         from ..motion_tensor.errors import MotionTensorError
