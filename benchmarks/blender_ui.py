@@ -33,6 +33,10 @@ import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from motion_tensor.report import run_times  # noqa: E402  (the core, from the repository root)
+
 DATA = Path(os.environ.get("MOTION_TENSOR_DATA", ROOT.parent / "shared" / "mocap"))
 SLIDER_TARGET_S = 0.030
 BUILD_TARGET_S = 10.0
@@ -46,14 +50,9 @@ def load_demo_module():
 
 
 def median_time(function, repeats: int) -> tuple[float, float, float]:
-    """Median and worst wall time, and median CPU time of this process (the machine is shared:
-    other processes stretch wall times, CPU time shows what the code itself costs)."""
-    times, cpu = [], []
-    for _ in range(repeats):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        function()
-        times.append(time.perf_counter() - start)
-        cpu.append(time.process_time() - start_cpu)
+    """Median and worst wall time, and median CPU time of this process, after a warm-up call (the
+    machine is shared: other processes stretch wall times, CPU time shows what the code itself costs)."""
+    times, cpu = run_times(function, repeats)
     return float(np.median(times)), float(np.max(times)), float(np.median(cpu))
 
 
@@ -95,8 +94,7 @@ def bench_slider(package, n_frames: int) -> float:
     def move_slider():
         slider.weight = next(values)
 
-    move_slider()  # the first change truncates and caches the model
-    median, worst, cpu = median_time(move_slider, 100)
+    median, worst, cpu = median_time(move_slider, 100)  # the warm-up truncates and caches the model
     assert target.animation_data.action == live_action, "the slider replaced the Action instead of rewriting it"
     n_bones = len(target.data.bones)
     model = store.working_model(scene)

@@ -277,11 +277,28 @@ def _truncation_table(rows: list[dict]) -> list[str]:
                     f"{r['residual_hosvd']:.4f}", f"{r['residual_hooi']:.4f}"] for r in rows])
 
 
-def _plot_pca(comparison: dict, title: str, path: Path) -> None:
+def _new_axes():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    return plt.subplots(figsize=(7, 4.5))
+
+
+def _save_plot(fig, ax, path: Path, title: str, xlabel: str = "memory (% of the tensor)",
+               legend_size: float | None = None) -> None:
+    """Label an E_total plot, write it as a PNG and release the figure."""
+    import matplotlib.pyplot as plt
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("E_total (degrees)")
+    ax.set_title(title)
+    ax.legend(fontsize=legend_size)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _plot_pca(comparison: dict, title: str, path: Path) -> None:
+    fig, ax = _new_axes()
     grid = comparison["grid"]
     ax.scatter([g["memory_percent"] for g in grid], [g["e_total"] for g in grid], s=10, c="0.6",
                label="multi-mode truncations (frame x DOF)")
@@ -291,49 +308,26 @@ def _plot_pca(comparison: dict, title: str, path: Path) -> None:
         ax.plot(*zip(*comparison["pca"][name]), style, label=f"PCA, {name}")
     ax.set_xlim(0, 105)
     ax.set_ylim(bottom=0)
-    ax.set_xlabel("memory (% of the tensor)")
-    ax.set_ylabel("E_total (degrees)")
-    ax.set_title(title)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_plot(fig, ax, path, title)
 
 
 def _plot_fig5(curves: dict, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = _new_axes()
     for name, curve in curves.items():
         ax.plot([r for r, _, _ in curve], [e for _, _, e in curve], "-o", ms=3, label=name)
-    ax.set_xlabel("data-mode rank")
-    ax.set_ylabel("E_total (degrees)")
-    ax.set_title("Data-mode truncation, 3 actors x 3 repetitions per class (Fig. 5)")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_plot(fig, ax, path, "Data-mode truncation, 3 actors x 3 repetitions per class (Fig. 5)",
+               xlabel="data-mode rank", legend_size=7)
 
 
 def _plot_modes(rows: list[dict], title: str, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = _new_axes()
     singles: dict[str, list[tuple[float, float]]] = {}
     for r in rows[1:]:
         if "," not in r["truncated"]:
             singles.setdefault(r["truncated"].split()[0], []).append((r["memory_percent"], r["e_hosvd"]))
     for mode, points in singles.items():
         ax.plot(*zip(*sorted(points)), "-o", ms=3, label=f"truncating {mode}")
-    ax.set_xlabel("memory (% of the tensor)")
-    ax.set_ylabel("E_total (degrees)")
-    ax.set_title(title)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save_plot(fig, ax, path, title)
 
 
 def write_report(data: str | Path, out: str | Path, progress: Callable[[str], None] = print,
