@@ -189,14 +189,16 @@ def test_multiscale_recovers_a_pure_time_warp_and_touches_a_band_only(monkeypatc
     frames = np.sort(rng.choice(np.arange(1, 3000), 2399, replace=False))
     W = V[np.r_[0, frames]]                                   # every frame of W is a frame of V
     visited = []
-    original = dtw_module._accumulate
+    for solver in ("_solve_band", "_through_costs"):        # every level goes through one of them
+        original = getattr(dtw_module, solver)
 
-    def counting(A, B, band, keep_all=True):
-        visited.append(band.cells())
-        return original(A, B, band, keep_all)
+        def counting(A, B, band, original=original):
+            visited.append(band.cells())
+            return original(A, B, band)
 
-    monkeypatch.setattr(dtw_module, "_accumulate", counting)
+        monkeypatch.setattr(dtw_module, solver, counting)
     path, cost = multiscale_dtw_path(V, W, fps=120)
+    assert len(visited) == 6
     assert cost <= 1.01 * dtw_path(V, W)[1] + 1e-9
     assert sum(visited[:-1]) < 0.1 * 3000 * 2400          # the multiscale calls, not the exact one
 
@@ -245,3 +247,52 @@ def test_multiscale_path_is_optimal_in_its_final_band(monkeypatch):
     assert band.cells() < 0.5 * len(V) * len(W)
     mask = (np.arange(len(W)) >= band.lo[:, None]) & (np.arange(len(W)) < band.hi[:, None])
     assert cost == pytest.approx(naive_dtw_cost(cost_matrix(V, W), mask), rel=1e-9)
+
+
+def random_band(rng, n, m, width):
+    """Per-row intervals around a random monotone path, some rows meeting only diagonally."""
+    centre = np.sort(rng.integers(0, m, n))
+    centre[0], centre[-1] = 0, m - 1
+    lo = np.maximum.accumulate(np.clip(centre - rng.integers(0, width, n), 0, m))
+    hi = np.clip(centre + 1 + rng.integers(0, width, n), 0, m)
+    hi = np.minimum.accumulate(np.maximum(hi, np.append(lo[1:], m))[::-1])[::-1]
+    return dtw_module._Band(lo, hi, m)
+
+
+@pytest.mark.parametrize("segment", [2, 6, 128])
+@pytest.mark.parametrize("shape", [(300, 300, 3), (400, 170, 9), (170, 420, 2)])
+def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkeypatch):
+    # short segments force many segments, rounds and hand-overs between differently placed ones
+    monkeypatch.setattr(dtw_module, "_DIAGONAL_MIN_SEGMENT", segment)
+    monkeypatch.setattr(dtw_module, "_DIAGONAL_SEGMENT", 0)
+    n, m, width = shape
+    rng = np.random.default_rng(n + m + segment)
+    V, W = random_inputs(rng, n, m, 4)
+    A, B = dtw_module._augmented(V, W)
+    band = random_band(rng, n, m, width)
+    rows = dtw_module._accumulate(A, B, band)[dtw_module._band_positions(band)]
+    layout = dtw_module._Diagonals(band)
+    i, k = dtw_module._band_cells(band)
+    cost = dtw_module._band_costs(A, B, band)
+    diagonals = dtw_module._accumulate_diagonals(layout, layout.costs(i, k, cost))
+    np.testing.assert_allclose(diagonals[layout.corner[k] + i], rows, rtol=1e-12)
+    j = k - i
+    np.testing.assert_allclose(cost, cost_matrix(V, W)[i, j], atol=1e-14)
+    path = dtw_module._backtrack_diagonals(layout, diagonals)
+    assert_valid_path(path, n, m)
+    assert ((path[:, 1] >= band.lo[path[:, 0]]) & (path[:, 1] < band.hi[path[:, 0]])).all()
+    assert dtw_module._path_cost(A, B, path) == pytest.approx(rows[-1], rel=1e-12)
+
+
+def test_through_costs_agree_between_the_two_solvers(monkeypatch):
+    rng = np.random.default_rng(11)
+    V, W = random_inputs(rng, 500, 430, 3)
+    A, B = dtw_module._augmented(V, W)
+    band = random_band(rng, 500, 430, 30)
+    assert dtw_module._by_diagonals(band)
+    diagonal_through, diagonal_optimum = dtw_module._through_costs(A, B, band)
+    monkeypatch.setattr(dtw_module, "_by_diagonals", lambda band: False)
+    row_through, row_optimum = dtw_module._through_costs(A, B, band)
+    np.testing.assert_allclose(diagonal_through, row_through, rtol=1e-12)
+    assert diagonal_optimum == pytest.approx(row_optimum, rel=1e-12)
+    assert diagonal_through.min() == pytest.approx(row_optimum, rel=1e-12)

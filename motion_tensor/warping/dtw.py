@@ -21,6 +21,15 @@ contiguous column interval ``[lo_i, hi_i)`` (the whole row for exact DTW, a
 Sakoe-Chiba band, a mask, or the neighbourhood of a projected coarse path),
 stored row after row in one flat array, so memory grows with the band's area.
 
+Narrow bands (the multiscale levels) are solved by anti-diagonals instead:
+there a cell needs only the two diagonals before it, so one diagonal is three
+elementwise ufunc calls with no running minimum.  The diagonals are cut into
+segments that all advance together, each started from a guess of its inputs
+and corrected in rounds until the hand-overs agree; accumulated costs are
+min-plus linear in a segment's inputs, so the result is exact (see
+:func:`_accumulate_diagonals`).  A step then covers every segment at once,
+and the Python-level loop runs a few hundred steps instead of one per row.
+
 References
 ----------
 .. [1] H. Sakoe and S. Chiba, "Dynamic programming algorithm optimization for
@@ -316,6 +325,8 @@ def _path_cost(A, B, path: np.ndarray) -> float:
 
 
 def _solve_band(A, B, band: _Band) -> np.ndarray:
+    if _by_diagonals(band):
+        return _solve_diagonals(A, B, band)
     D = _accumulate(A, B, band)
     if not np.isfinite(D[band.start[-1] + band.width[-1]]):
         raise MotionTensorError("DTW window admits no warping path: the end cell is unreachable")
@@ -364,6 +375,205 @@ def _solve_linear(A, B, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
                           hi[mid + 1:] - j_next)
     lower = lower + np.array([mid + 1, j_next])
     return np.concatenate([upper, lower])
+
+
+# ---------------------------------------------------------------------------
+# Narrow bands by anti-diagonal, all segments in lockstep
+
+# Below this mean row width (as a fraction of the rows) a band is solved by anti-diagonals.
+_DIAGONAL_MAX_WIDTH = 1 / 8
+# Rows below which the row recurrence is always the faster one.
+_DIAGONAL_MIN_ROWS = 256
+# Lockstep segments: twice the band's widest anti-diagonal, at least 128 diagonals (measured
+# on the benchmark bands: rounds then settle at 2-4; longer segments only add steps).
+_DIAGONAL_SEGMENT = 2
+_DIAGONAL_MIN_SEGMENT = 128
+# Two rounds agree when their segment inputs differ by a constant within this (relative) spread.
+_ROUNDS_AGREE = 1e-10
+
+
+def _band_cells(band: _Band) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``i`` and anti-diagonal ``k = i + j`` of every band cell, row after row."""
+    i = np.repeat(np.arange(band.n), band.width)
+    k = np.arange(band.cells()) + np.repeat(band.lo - _starts(band.width), band.width) + i
+    return i, k
+
+
+def _band_costs(A, B, band: _Band) -> np.ndarray:
+    """Cosine costs of the band's cells, row after row, from one BLAS product per row block."""
+    blocks = np.array(list(_row_blocks(band)), dtype=np.int64)
+    first, end = blocks[:, 0], blocks[:, 1]
+    c0, span = band.lo[first], band.hi[end - 1] - band.lo[first]
+    offset = _starts((end - first) * span)
+    products = np.empty(int(offset[-1] + (end[-1] - first[-1]) * span[-1]))
+    for a, b, o, s0, s in zip(first.tolist(), end.tolist(), offset.tolist(), c0.tolist(),
+                              span.tolist()):
+        np.matmul(A[a:b], B[s0:s0 + s].T, out=products[o: o + (b - a) * s].reshape(b - a, s))
+    # where column 0 of row i would sit in the products of its block
+    block = np.repeat(np.arange(len(blocks)), end - first)
+    origin = offset[block] + (np.arange(band.n) - first[block]) * span[block] - c0[block]
+    at = np.repeat(origin + band.lo - _starts(band.width), band.width) + np.arange(band.cells())
+    return _clip_rounding(products[at])
+
+
+class _Diagonals:
+    """Layout of a band by anti-diagonal ``k = i + j`` and offset ``u = i - j``.
+
+    On an anti-diagonal a cell needs only cells of the two diagonals before it:
+    (i-1, j) and (i, j-1) on ``k-1``, (i-1, j-1) on ``k-2``.  The diagonals are
+    cut into ``G`` segments of ``S``; array ``(S + 2, G, R)`` holds segment
+    ``g``'s diagonals ``gS-2 .. gS+S-1`` in slots ``0 .. S+1`` (slots 0 and 1
+    repeat the last two of segment ``g-1``).  Cell ``(k, u)`` sits in column
+    ``1 + v`` with ``u = 2v + k % 2 + base_g`` (``u`` has the parity of
+    ``k``), so its predecessors lie at offsets that are the same for every
+    segment: columns ``v-1, v`` (even ``k``) or ``v, v+1`` (odd ``k``) of the
+    slot before and column ``v`` two slots before.  Columns 0 and ``R-1`` and
+    cells outside the band stay infinite.  A band's anti-diagonals stay about
+    as wide as the band is across, where its rows widen wherever the path
+    runs flat; so a segment-wide step is three ufunc calls on ``G R`` cells.
+    """
+
+    def __init__(self, band: _Band):
+        n, m = band.n, band.m
+        self.n, self.m, self.K = n, m, n + m - 1
+        k = np.arange(self.K)
+        # rows of diagonal k: the first whose last column reaches it, the last whose first does
+        top = np.searchsorted(band.hi - 1 + np.arange(n), k, side="left")
+        bottom = np.searchsorted(band.lo + np.arange(n), k, side="right") - 1
+        widest = int((bottom - top).max()) + 1
+        S = 2 * (max(_DIAGONAL_MIN_SEGMENT, _DIAGONAL_SEGMENT * widest) // 2)
+        G = -(-self.K // S)
+        # lowest and highest 2v + base of each diagonal (index k + 2; the start's virtual
+        # predecessor (-1, -1) is at u = 0 on diagonal -2)
+        none = np.iinfo(np.int64).max // 4
+        low, high = np.full(G * S + 2, none), np.full(G * S + 2, -none)
+        low[2:self.K + 2] = np.where(bottom >= top, 2 * top - k - k % 2, none)
+        high[2:self.K + 2] = np.where(bottom >= top, 2 * bottom - k - k % 2, -none)
+        low[0] = high[0] = 0
+        window = np.arange(G)[:, None] * S + np.arange(S + 2)
+        base = low[window].min(axis=1)
+        base -= base % 2
+        self.S, self.G, self.R = S, G, int(((high[window].max(axis=1) - base) // 2).max()) + 3
+        self.base = base
+        # slot r of segment g reads slot S + r of segment g-1, `shift` columns to the right
+        self.shift = (base[:-1] - base[1:]) // 2
+        # position of (i, k) in the flat (S + 2, G, R) array is corner[k] + i
+        first_row = (k + k % 2 + base[k // S]) // 2
+        self.corner = ((k % S + 2) * G + k // S) * self.R + 1 - first_row
+
+    def position(self, i, j):
+        return self.corner[i + j] + i
+
+    def cells(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns of flat positions in slots 2 .. S+1."""
+        GR = self.G * self.R
+        g, column = (positions % GR) // self.R, positions % self.R
+        k = g * self.S + positions // GR - 2
+        i = column - 1 + (k + k % 2 + self.base[g]) // 2
+        return i, k - i
+
+    def costs(self, i: np.ndarray, k: np.ndarray, cost: np.ndarray) -> np.ndarray:
+        """The flat ``(S, G, R)`` array of the cells' costs (own slots only), infinite elsewhere."""
+        out = np.full(self.S * self.G * self.R, np.inf)
+        out[self.corner[k] + i - 2 * self.G * self.R] = cost
+        return out
+
+
+def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
+    """Accumulated costs in the layout of :class:`_Diagonals` (flat), exact.
+
+    All segments advance one diagonal per step, each from its two input
+    diagonals; a round of ``S`` steps then hands every segment's last two
+    diagonals to the next.  The first round starts every segment from zeros.
+    Accumulated costs are min-plus linear in a segment's inputs, so once a
+    round leaves every segment's inputs unchanged up to a constant, every
+    segment holds the true costs plus a constant, recovered from the
+    hand-over; the optimal paths from different starts merge within a few
+    dozen frames, so this takes 2-4 rounds instead of one per segment (at most
+    ``G + 1`` rounds: round ``r`` makes segment ``r - 1`` exact).
+    """
+    S, G, R = layout.S, layout.G, layout.R
+    GR = G * R
+    # one leading and one trailing cell, so that every step reads whole slots shifted by one
+    padded = np.full((S + 2) * GR + 2, np.inf)
+    values = padded[1:-1]
+    slots = values.reshape(S + 2, G, R)
+    slots[S:] = np.where(np.isfinite(cost.reshape(S, G, R)[S - 2:]), 0.0, np.inf)
+    values[1 + (-layout.base[0]) // 2] = 0.0      # (-1, -1) before the start: slot 0, u = 0
+    column = np.arange(R)[None, :] - layout.shift[:, None]
+    column = np.where((column >= 1) & (column <= R - 2), column, 0)   # column 0: a guard
+    hand_over = np.stack([((S + r) * G + np.arange(G - 1)[:, None]) * R + column for r in (0, 1)])
+    minimum, add = np.minimum, np.add
+    used = None
+    for round_ in range(G + 2):
+        inputs = values[hand_over]
+        if used is not None:
+            if G == 1:
+                break
+            finite = np.isfinite(inputs)
+            change = np.subtract(inputs, used, out=np.zeros_like(inputs), where=finite)
+            spread = (np.where(finite, change, -np.inf).max(axis=(0, 2))
+                      + np.where(finite, -change, -np.inf).max(axis=(0, 2)))
+            scale = np.where(finite, np.abs(inputs), 0.0).max(axis=(0, 2))
+            if round_ == G + 1 or np.all(spread <= _ROUNDS_AGREE * (1.0 + scale)):
+                break
+        slots[:2, 1:] = inputs
+        used = inputs
+        for s in range(S):
+            at = (s + 2) * GR + 1
+            before = at - GR + s % 2 - 1
+            out = padded[at: at + GR]
+            minimum(padded[before: before + GR], padded[before + 1: before + 1 + GR], out=out)
+            minimum(out, padded[at - 2 * GR: at - GR], out=out)
+            add(out, cost[s * GR: (s + 1) * GR], out=out)
+    if G > 1:
+        # segment g is off by offset_g, and inputs - used = offset_{g-1} - offset_g
+        step = np.where(finite, change, 0.0).sum(axis=(0, 2)) / np.maximum(finite.sum(axis=(0, 2)), 1)
+        slots -= np.append(0.0, -np.cumsum(step))[None, :, None]
+    return values
+
+
+def _backtrack_diagonals(layout: _Diagonals, values: np.ndarray) -> np.ndarray:
+    """The optimal path ``(K, 2)`` read back from :func:`_accumulate_diagonals`, as :func:`_backtrack`."""
+    S, GR, R = layout.S, layout.G * layout.R, layout.R
+    position = int(layout.position(layout.n - 1, layout.m - 1))
+    origin = int(layout.position(0, 0))
+    slot, g = position // GR, (position % GR) // R
+    # from slot r < 2 of segment g to slot S + r of segment g-1
+    jump = [0] + (S * GR - R - layout.shift).tolist()
+    value = memoryview(values)
+    path = [position]
+    append = path.append
+    while position != origin:
+        before = position - GR
+        # (i-1, j) and (i, j-1) are columns v-1, v of the slot before on even diagonals, v, v+1 on odd
+        up = before - 1 + slot % 2
+        diag, vertical, horizontal = value[before - GR], value[up], value[up + 1]
+        if diag <= vertical and diag <= horizontal:
+            position, slot = before - GR, slot - 2
+        elif vertical <= horizontal:
+            position, slot = up, slot - 1
+        else:
+            position, slot = up + 1, slot - 1
+        if slot < 2:
+            position += jump[g]
+            slot += S
+            g -= 1
+        append(position)
+    return np.stack(layout.cells(np.array(path[::-1], dtype=np.int64)), axis=1)
+
+
+def _by_diagonals(band: _Band) -> bool:
+    """Whether the band is narrow enough for the anti-diagonal lockstep to be the faster solver."""
+    return band.n >= _DIAGONAL_MIN_ROWS and band.cells() <= _DIAGONAL_MAX_WIDTH * band.n ** 2
+
+
+def _solve_diagonals(A, B, band: _Band) -> np.ndarray:
+    layout = _Diagonals(band)
+    values = _accumulate_diagonals(layout, layout.costs(*_band_cells(band), _band_costs(A, B, band)))
+    if not np.isfinite(values[layout.position(band.n - 1, band.m - 1)]):
+        raise MotionTensorError("DTW window admits no warping path: the end cell is unreachable")
+    return _backtrack_diagonals(layout, values)
 
 
 # ---------------------------------------------------------------------------
@@ -512,19 +722,26 @@ def _band_positions(band: _Band) -> np.ndarray:
     return np.repeat(band.start + 1 - _starts(band.width), band.width) + np.arange(band.cells())
 
 
-def _near_optimal_spans(A, B, band: _Band, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per row, the first and last column of band cells on a near-optimal path.
+def _through_costs(A, B, band: _Band) -> tuple[np.ndarray, float]:
+    """Per band cell (row after row) the cheapest path via it, and the optimum.
 
-    A cell's through cost, the cheapest path from (0, 0) to (n-1, m-1) via it,
-    is forward + backward accumulated cost minus its own cost.  Cells within
-    ``(1 + tolerance)`` of the optimum cover every competing alignment at this
-    resolution, not just the winner: projecting only the optimal path (as
-    FastDTW does) loses the alignment whenever a rival that is slightly worse
-    at the coarse level is the better one at the finer level.
+    Forward plus backward accumulated cost minus the cell's own cost.
     """
     m = band.m
-    forward = _accumulate(A, B, band)
     reversed_band = _Band((m - band.hi)[::-1], (m - band.lo)[::-1], m)
+    if _by_diagonals(band):
+        i, k = _band_cells(band)
+        cost = _band_costs(A, B, band)
+        layout = _Diagonals(band)
+        forward = _accumulate_diagonals(layout, layout.costs(i, k, cost))[layout.corner[k] + i]
+        # cell (i, j) is cell (n-1-i, m-1-j) of the reversed band
+        i, k = band.n - 1 - i, layout.K - 1 - k
+        layout = _Diagonals(reversed_band)
+        backward = _accumulate_diagonals(layout, layout.costs(i, k, cost))[layout.corner[k] + i]
+        forward += backward
+        forward -= cost
+        return forward, float(backward[0])
+    forward = _accumulate(A, B, band)
     backward = _accumulate(_reversed(A), _reversed(B), reversed_band)
     # read backwards, the reversed band's cells are this band's cells in order
     backward = backward[_band_positions(reversed_band)[::-1]]
@@ -537,9 +754,22 @@ def _near_optimal_spans(A, B, band: _Band, tolerance: float) -> tuple[np.ndarray
     best_before[0] = 0.0
     np.minimum(best_before[first_row:], np.minimum(forward[up - 1], forward[up]),
                out=best_before[first_row:])
-    optimum = forward[band.start[-1] + band.width[-1]]
+    return backward + best_before, float(forward[band.start[-1] + band.width[-1]])
+
+
+def _near_optimal_spans(A, B, band: _Band, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, the first and last column of band cells on a near-optimal path.
+
+    A cell's through cost, the cheapest path from (0, 0) to (n-1, m-1) via it,
+    is forward + backward accumulated cost minus its own cost.  Cells within
+    ``(1 + tolerance)`` of the optimum cover every competing alignment at this
+    resolution, not just the winner: projecting only the optimal path (as
+    FastDTW does) loses the alignment whenever a rival that is slightly worse
+    at the coarse level is the better one at the finer level.
+    """
+    through, optimum = _through_costs(A, B, band)
     # every row holds cells of the optimal path, so each row has a first and a last near cell
-    near = np.flatnonzero(backward + best_before <= optimum * (1.0 + tolerance) + 1e-9)
+    near = np.flatnonzero(through <= optimum * (1.0 + tolerance) + 1e-9)
     row_starts = _starts(band.width)
     first = near[np.searchsorted(near, row_starts)]
     last = near[np.searchsorted(near, row_starts + band.width) - 1]
