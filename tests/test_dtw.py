@@ -262,8 +262,10 @@ def random_band(rng, n, m, width):
 @pytest.mark.parametrize("segment", [2, 6, 128])
 @pytest.mark.parametrize("shape", [(300, 300, 3), (400, 170, 9), (170, 420, 2)])
 def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkeypatch):
-    # short segments force many segments, rounds and hand-overs between differently placed ones
+    # short segments force many segments, rounds and hand-overs between differently placed ones;
+    # small chunks make the cost blocks span several of them
     monkeypatch.setattr(dtw_module, "_DIAGONAL_MIN_SEGMENT", segment)
+    monkeypatch.setattr(dtw_module, "_CHUNK_CELLS", 700)
     monkeypatch.setattr(dtw_module, "_DIAGONAL_SEGMENT", 0)
     n, m, width = shape
     rng = np.random.default_rng(n + m + segment)
@@ -272,12 +274,14 @@ def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkey
     band = random_band(rng, n, m, width)
     rows = dtw_module._accumulate(A, B, band)[dtw_module._band_positions(band)]
     layout = dtw_module._Diagonals(band)
-    i, k = dtw_module._band_cells(band)
-    cost = dtw_module._band_costs(A, B, band)
-    diagonals = dtw_module._accumulate_diagonals(layout, layout.costs(i, k, cost))
-    np.testing.assert_allclose(diagonals[layout.corner[k] + i], rows, rtol=1e-12)
-    j = k - i
-    np.testing.assert_allclose(cost, cost_matrix(V, W)[i, j], atol=1e-14)
+    i, k = (np.concatenate(x) for x in zip(*[c[3:] for c in dtw_module._cell_chunks(band)]))
+    assert len(i) == band.cells()
+    at = layout.cell_positions(i, k)
+    cost = dtw_module._diagonal_costs(A, B, band, layout)[0]
+    np.testing.assert_allclose(cost[at], cost_matrix(V, W)[i, k - i], atol=1e-14)
+    assert np.isfinite(cost).sum() == band.cells()
+    diagonals = dtw_module._accumulate_diagonals(layout, cost)
+    np.testing.assert_allclose(diagonals[layout.position(i, k - i)], rows, rtol=1e-12)
     path = dtw_module._backtrack_diagonals(layout, diagonals)
     assert_valid_path(path, n, m)
     assert ((path[:, 1] >= band.lo[path[:, 0]]) & (path[:, 1] < band.hi[path[:, 0]])).all()
@@ -285,6 +289,7 @@ def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkey
 
 
 def test_through_costs_agree_between_the_two_solvers(monkeypatch):
+    monkeypatch.setattr(dtw_module, "_CHUNK_CELLS", 2000)
     rng = np.random.default_rng(11)
     V, W = random_inputs(rng, 500, 430, 3)
     A, B = dtw_module._augmented(V, W)

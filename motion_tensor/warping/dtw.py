@@ -388,32 +388,73 @@ _DIAGONAL_MIN_ROWS = 256
 # on the benchmark bands: rounds then settle at 2-4; longer segments only add steps).
 _DIAGONAL_SEGMENT = 2
 _DIAGONAL_MIN_SEGMENT = 128
+# Rows per BLAS product when costs are computed for a narrow band (per-call overhead against
+# the product's empty corners; 16 and 32 measured fastest on the multiscale bands).
+_COST_BLOCK_ROWS = 16
+# Band cells per chunk of index arrays (0.5 MB of int64 each).
+_CHUNK_CELLS = 1 << 16
 # Two rounds agree when their segment inputs differ by a constant within this (relative) spread.
 _ROUNDS_AGREE = 1e-10
 
 
-def _band_cells(band: _Band) -> tuple[np.ndarray, np.ndarray]:
-    """Row ``i`` and anti-diagonal ``k = i + j`` of every band cell, row after row."""
-    i = np.repeat(np.arange(band.n), band.width)
-    k = np.arange(band.cells()) + np.repeat(band.lo - _starts(band.width), band.width) + i
-    return i, k
+def _cell_chunks(band: _Band):
+    """The band's cells a few row blocks at a time, row after row.
+
+    Yields ``(a, b, c, i, k)``: rows ``[a, b)`` (a multiple of
+    ``_COST_BLOCK_ROWS`` of them), the index ``c`` of their first cell and,
+    per cell, its row ``i`` and anti-diagonal ``k = i + j``.  The arrays stay
+    at about ``_CHUNK_CELLS`` entries, which the allocator reuses; index arrays
+    over a whole band page in fresh memory at every level instead.
+    """
+    row_starts = _starts(band.width)
+    # anti-diagonal of each cell minus the cell's index: constant along a row
+    offset = band.lo - row_starts + np.arange(band.n)
+    blocks = max(1, _CHUNK_CELLS // (_COST_BLOCK_ROWS * int(band.width.max())))
+    step = blocks * _COST_BLOCK_ROWS
+    for a in range(0, band.n, step):
+        b = min(a + step, band.n)
+        c, end = int(row_starts[a]), int(row_starts[b - 1] + band.width[b - 1])
+        cells = np.arange(c, end)
+        i = np.repeat(np.arange(a, b), band.width[a:b])
+        k = np.repeat(offset[a:b], band.width[a:b])
+        k += cells
+        yield a, b, c, i, k
 
 
-def _band_costs(A, B, band: _Band) -> np.ndarray:
-    """Cosine costs of the band's cells, row after row, from one BLAS product per row block."""
-    blocks = np.array(list(_row_blocks(band)), dtype=np.int64)
-    first, end = blocks[:, 0], blocks[:, 1]
-    c0, span = band.lo[first], band.hi[end - 1] - band.lo[first]
-    offset = _starts((end - first) * span)
-    products = np.empty(int(offset[-1] + (end[-1] - first[-1]) * span[-1]))
-    for a, b, o, s0, s in zip(first.tolist(), end.tolist(), offset.tolist(), c0.tolist(),
-                              span.tolist()):
-        np.matmul(A[a:b], B[s0:s0 + s].T, out=products[o: o + (b - a) * s].reshape(b - a, s))
-    # where column 0 of row i would sit in the products of its block
-    block = np.repeat(np.arange(len(blocks)), end - first)
-    origin = offset[block] + (np.arange(band.n) - first[block]) * span[block] - c0[block]
-    at = np.repeat(origin + band.lo - _starts(band.width), band.width) + np.arange(band.cells())
-    return _clip_rounding(products[at])
+def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
+                    mirror: "_Diagonals | None" = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The cosine costs of the band's cells, laid out as ``layout`` lays out values.
+
+    With ``mirror`` (the layout of the reversed band) also in its array, where
+    cell ``(i, j)`` is ``(n-1-i, m-1-j)``.  One BLAS product per block of
+    ``_COST_BLOCK_ROWS`` rows, into one small buffer that stays in cache.
+    """
+    rows = np.arange(band.n)
+    block_first = rows - rows % _COST_BLOCK_ROWS
+    block_end = np.minimum(block_first + _COST_BLOCK_ROWS, band.n)
+    c0 = band.lo[block_first]
+    span = band.hi[block_end - 1] - c0
+    row_starts = _starts(band.width)
+    # a cell's place in its block's product is its row's base plus its index
+    base = (rows - block_first) * span - c0 + band.lo - row_starts
+    buffer = np.empty(int((span * _COST_BLOCK_ROWS).max()))
+    cost = layout.blank()
+    mirrored = None if mirror is None else mirror.blank()
+    for a, b, c, i, k in _cell_chunks(band):
+        at = layout.cell_positions(i, k)
+        within = np.repeat(base[a:b], band.width[a:b])
+        within += np.arange(c, c + len(i))
+        for x in range(a, b, _COST_BLOCK_ROWS):
+            y, s0, s = min(x + _COST_BLOCK_ROWS, b), int(c0[x]), int(span[x])
+            np.matmul(A[x:y], B[s0:s0 + s].T, out=buffer[:(y - x) * s].reshape(y - x, s))
+            cells = slice(int(row_starts[x]) - c, int(row_starts[y - 1] + band.width[y - 1]) - c)
+            cost[at[cells]] = buffer[within[cells]]
+        if mirror is not None:
+            mirrored[mirror.cell_positions(band.n - 1 - i, mirror.K - 1 - k)] = cost[at]
+    _clip_rounding(cost)
+    if mirror is not None:
+        _clip_rounding(mirrored)
+    return cost, mirrored
 
 
 class _Diagonals:
@@ -422,15 +463,17 @@ class _Diagonals:
     On an anti-diagonal a cell needs only cells of the two diagonals before it:
     (i-1, j) and (i, j-1) on ``k-1``, (i-1, j-1) on ``k-2``.  The diagonals are
     cut into ``G`` segments of ``S``; array ``(S + 2, G, R)`` holds segment
-    ``g``'s diagonals ``gS-2 .. gS+S-1`` in slots ``0 .. S+1`` (slots 0 and 1
-    repeat the last two of segment ``g-1``).  Cell ``(k, u)`` sits in column
-    ``1 + v`` with ``u = 2v + k % 2 + base_g`` (``u`` has the parity of
-    ``k``), so its predecessors lie at offsets that are the same for every
+    ``g``'s diagonals ``gS-2 .. gS+S-1`` in slots ``0 .. S+1`` (slots 0 and 1,
+    its inputs, repeat the last two of segment ``g-1``).  Cell ``(k, u)`` sits
+    in column ``1 + v`` with ``u = 2v + k % 2 + base_g`` (``u`` has the parity
+    of ``k``), so its predecessors lie at offsets that are the same for every
     segment: columns ``v-1, v`` (even ``k``) or ``v, v+1`` (odd ``k``) of the
     slot before and column ``v`` two slots before.  Columns 0 and ``R-1`` and
-    cells outside the band stay infinite.  A band's anti-diagonals stay about
-    as wide as the band is across, where its rows widen wherever the path
-    runs flat; so a segment-wide step is three ufunc calls on ``G R`` cells.
+    cells outside the band stay infinite.  The arrays are flat with one spare
+    cell at each end, so that a step reads whole slots shifted by one.  A
+    band's anti-diagonals stay about as wide as the band is across, where its
+    rows widen wherever the path runs flat; so a step of all segments is three
+    ufunc calls on ``G R`` cells.
     """
 
     def __init__(self, band: _Band):
@@ -443,40 +486,66 @@ class _Diagonals:
         widest = int((bottom - top).max()) + 1
         S = 2 * (max(_DIAGONAL_MIN_SEGMENT, _DIAGONAL_SEGMENT * widest) // 2)
         G = -(-self.K // S)
-        # lowest and highest 2v + base of each diagonal (index k + 2; the start's virtual
-        # predecessor (-1, -1) is at u = 0 on diagonal -2)
+        # lowest and highest 2v + base of each diagonal, at index k + 2
         none = np.iinfo(np.int64).max // 4
         low, high = np.full(G * S + 2, none), np.full(G * S + 2, -none)
         low[2:self.K + 2] = np.where(bottom >= top, 2 * top - k - k % 2, none)
         high[2:self.K + 2] = np.where(bottom >= top, 2 * bottom - k - k % 2, -none)
-        low[0] = high[0] = 0
         window = np.arange(G)[:, None] * S + np.arange(S + 2)
         base = low[window].min(axis=1)
         base -= base % 2
-        self.S, self.G, self.R = S, G, int(((high[window].max(axis=1) - base) // 2).max()) + 3
-        self.base = base
-        # slot r of segment g reads slot S + r of segment g-1, `shift` columns to the right
+        R = int(((high[window].max(axis=1) - base) // 2).max()) + 3
+        self.S, self.G, self.R, self.base = S, G, R, base
+        # column c of segment g is column c - shift[g-1] of segment g-1
         self.shift = (base[:-1] - base[1:]) // 2
-        # position of (i, k) in the flat (S + 2, G, R) array is corner[k] + i
+        # flat position of (i, k) is corner[k] + i
         first_row = (k + k % 2 + base[k // S]) // 2
-        self.corner = ((k % S + 2) * G + k // S) * self.R + 1 - first_row
+        self.corner = ((k % S + 2) * G + k // S) * R + 2 - first_row
 
     def position(self, i, j):
         return self.corner[i + j] + i
 
+    def cell_positions(self, i: np.ndarray, k: np.ndarray) -> np.ndarray:
+        positions = self.corner[k]
+        positions += i
+        return positions
+
     def cells(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rows and columns of flat positions in slots 2 .. S+1."""
         GR = self.G * self.R
-        g, column = (positions % GR) // self.R, positions % self.R
-        k = g * self.S + positions // GR - 2
+        slot, g, column = (positions - 1) // GR, (positions - 1) % GR // self.R, (positions - 1) % self.R
+        k = g * self.S + slot - 2
         i = column - 1 + (k + k % 2 + self.base[g]) // 2
         return i, k - i
 
-    def costs(self, i: np.ndarray, k: np.ndarray, cost: np.ndarray) -> np.ndarray:
-        """The flat ``(S, G, R)`` array of the cells' costs (own slots only), infinite elsewhere."""
-        out = np.full(self.S * self.G * self.R, np.inf)
-        out[self.corner[k] + i - 2 * self.G * self.R] = cost
-        return out
+    def blank(self) -> np.ndarray:
+        return np.full((self.S + 2) * self.G * self.R + 2, np.inf)
+
+    def slots(self, flat: np.ndarray) -> np.ndarray:
+        """The ``(S + 2, G, R)`` view of a flat array."""
+        return flat[1:-1].reshape(self.S + 2, self.G, self.R)
+
+    def hand_over(self) -> np.ndarray:
+        """Per segment ``g >= 1``: flat positions of segment ``g-1``'s last two slots in ``g``'s
+        columns (a guard cell where ``g-1`` has none), shape ``(2, G-1, R)``."""
+        column = np.arange(self.R)[None, :] - self.shift[:, None]
+        column = np.where((column >= 1) & (column <= self.R - 2), column, 0)
+        segment = np.arange(self.G - 1)[:, None]
+        return np.stack([1 + ((self.S + r) * self.G + segment) * self.R + column for r in (0, 1)])
+
+
+def _differ_by_constants(new: np.ndarray, old: np.ndarray) -> tuple[bool, np.ndarray]:
+    """Whether, per segment (axis 1), ``new - old`` is one constant on the finite cells; the constants.
+
+    Arrays ``(slots, G, R)``; the pattern of infinite cells is the band's, the same in both.
+    """
+    finite = np.isfinite(new)
+    change = np.subtract(new, old, out=np.zeros_like(new), where=finite)
+    spread = (np.where(finite, change, -np.inf).max(axis=(0, 2))
+              + np.where(finite, -change, -np.inf).max(axis=(0, 2)))
+    scale = np.where(finite, np.abs(new), 0.0).max(axis=(0, 2))
+    constant = change.sum(axis=(0, 2)) / np.maximum(finite.sum(axis=(0, 2)), 1)
+    return bool(np.all(spread <= _ROUNDS_AGREE * (1.0 + scale))), constant
 
 
 def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
@@ -488,48 +557,41 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
     Accumulated costs are min-plus linear in a segment's inputs, so once a
     round leaves every segment's inputs unchanged up to a constant, every
     segment holds the true costs plus a constant, recovered from the
-    hand-over; the optimal paths from different starts merge within a few
-    dozen frames, so this takes 2-4 rounds instead of one per segment (at most
-    ``G + 1`` rounds: round ``r`` makes segment ``r - 1`` exact).
+    hand-over.  The optimal paths from different starts merge within a few
+    dozen frames, so this takes 2 rounds on the coarser multiscale levels and
+    4 on the full-rate one instead of one per segment (at most ``G + 1``:
+    round ``r`` makes segment ``r - 1`` exact).
     """
     S, G, R = layout.S, layout.G, layout.R
     GR = G * R
-    # one leading and one trailing cell, so that every step reads whole slots shifted by one
-    padded = np.full((S + 2) * GR + 2, np.inf)
-    values = padded[1:-1]
-    slots = values.reshape(S + 2, G, R)
-    slots[S:] = np.where(np.isfinite(cost.reshape(S, G, R)[S - 2:]), 0.0, np.inf)
-    values[1 + (-layout.base[0]) // 2] = 0.0      # (-1, -1) before the start: slot 0, u = 0
-    column = np.arange(R)[None, :] - layout.shift[:, None]
-    column = np.where((column >= 1) & (column <= R - 2), column, 0)   # column 0: a guard
-    hand_over = np.stack([((S + r) * G + np.arange(G - 1)[:, None]) * R + column for r in (0, 1)])
+    values = layout.blank()
+    slots = layout.slots(values)
+    hand_over = layout.hand_over()
+    slots[S:] = np.where(np.isfinite(layout.slots(cost)[S:]), 0.0, np.inf)
+    origin = int(layout.position(0, 0))
     minimum, add = np.minimum, np.add
-    used = None
-    for round_ in range(G + 2):
+    for round_ in range(1, G + 2):
         inputs = values[hand_over]
-        if used is not None:
+        if round_ > 1:
             if G == 1:
-                break
-            finite = np.isfinite(inputs)
-            change = np.subtract(inputs, used, out=np.zeros_like(inputs), where=finite)
-            spread = (np.where(finite, change, -np.inf).max(axis=(0, 2))
-                      + np.where(finite, -change, -np.inf).max(axis=(0, 2)))
-            scale = np.where(finite, np.abs(inputs), 0.0).max(axis=(0, 2))
-            if round_ == G + 1 or np.all(spread <= _ROUNDS_AGREE * (1.0 + scale)):
+                return values
+            agree, _ = _differ_by_constants(inputs, slots[:2, 1:])
+            if agree or round_ == G + 1:
                 break
         slots[:2, 1:] = inputs
-        used = inputs
         for s in range(S):
             at = (s + 2) * GR + 1
             before = at - GR + s % 2 - 1
-            out = padded[at: at + GR]
-            minimum(padded[before: before + GR], padded[before + 1: before + 1 + GR], out=out)
-            minimum(out, padded[at - 2 * GR: at - GR], out=out)
-            add(out, cost[s * GR: (s + 1) * GR], out=out)
-    if G > 1:
-        # segment g is off by offset_g, and inputs - used = offset_{g-1} - offset_g
-        step = np.where(finite, change, 0.0).sum(axis=(0, 2)) / np.maximum(finite.sum(axis=(0, 2)), 1)
-        slots -= np.append(0.0, -np.cumsum(step))[None, :, None]
+            out = values[at: at + GR]
+            minimum(values[before: before + GR], values[before + 1: before + 1 + GR], out=out)
+            minimum(out, values[at - 2 * GR: at - GR], out=out)
+            add(out, cost[at: at + GR], out=out)
+            if s == 0:
+                # (0, 0) has no predecessor: its accumulated cost is its cost
+                values[origin] = cost[origin]
+    # segment g is off by offset_g, and inputs - used = offset_{g-1} - offset_g
+    _, step = _differ_by_constants(inputs, slots[:2, 1:])
+    slots -= np.append(0.0, -np.cumsum(step))[None, :, None]
     return values
 
 
@@ -538,8 +600,8 @@ def _backtrack_diagonals(layout: _Diagonals, values: np.ndarray) -> np.ndarray:
     S, GR, R = layout.S, layout.G * layout.R, layout.R
     position = int(layout.position(layout.n - 1, layout.m - 1))
     origin = int(layout.position(0, 0))
-    slot, g = position // GR, (position % GR) // R
-    # from slot r < 2 of segment g to slot S + r of segment g-1
+    slot, g = (position - 1) // GR, (position - 1) % GR // R
+    # from input slot r of segment g to slot S + r of segment g-1, which owns it
     jump = [0] + (S * GR - R - layout.shift).tolist()
     value = memoryview(values)
     path = [position]
@@ -570,7 +632,7 @@ def _by_diagonals(band: _Band) -> bool:
 
 def _solve_diagonals(A, B, band: _Band) -> np.ndarray:
     layout = _Diagonals(band)
-    values = _accumulate_diagonals(layout, layout.costs(*_band_cells(band), _band_costs(A, B, band)))
+    values = _accumulate_diagonals(layout, _diagonal_costs(A, B, band, layout)[0])
     if not np.isfinite(values[layout.position(band.n - 1, band.m - 1)]):
         raise MotionTensorError("DTW window admits no warping path: the end cell is unreachable")
     return _backtrack_diagonals(layout, values)
@@ -730,17 +792,18 @@ def _through_costs(A, B, band: _Band) -> tuple[np.ndarray, float]:
     m = band.m
     reversed_band = _Band((m - band.hi)[::-1], (m - band.lo)[::-1], m)
     if _by_diagonals(band):
-        i, k = _band_cells(band)
-        cost = _band_costs(A, B, band)
-        layout = _Diagonals(band)
-        forward = _accumulate_diagonals(layout, layout.costs(i, k, cost))[layout.corner[k] + i]
-        # cell (i, j) is cell (n-1-i, m-1-j) of the reversed band
-        i, k = band.n - 1 - i, layout.K - 1 - k
-        layout = _Diagonals(reversed_band)
-        backward = _accumulate_diagonals(layout, layout.costs(i, k, cost))[layout.corner[k] + i]
-        forward += backward
-        forward -= cost
-        return forward, float(backward[0])
+        layout, mirror = _Diagonals(band), _Diagonals(reversed_band)
+        cost, mirrored = _diagonal_costs(A, B, band, layout, mirror)
+        forward = _accumulate_diagonals(layout, cost)
+        backward = _accumulate_diagonals(mirror, mirrored)
+        through = np.empty(band.cells())
+        for _, _, c, i, k in _cell_chunks(band):
+            at = layout.cell_positions(i, k)
+            out = through[c: c + len(i)]
+            np.add(forward[at], backward[mirror.cell_positions(band.n - 1 - i, mirror.K - 1 - k)],
+                   out=out)
+            out -= cost[at]
+        return through, float(backward[mirror.position(band.n - 1, band.m - 1)])
     forward = _accumulate(A, B, band)
     backward = _accumulate(_reversed(A), _reversed(B), reversed_band)
     # read backwards, the reversed band's cells are this band's cells in order
