@@ -39,7 +39,7 @@ from scipy.ndimage import gaussian_filter1d  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from motion_tensor.warping import cost_matrix, dtw_path, multiscale_dtw_path  # noqa: E402
-from motion_tensor.warping.dtw import _augmented  # noqa: E402
+from motion_tensor.warping.dtw import _augmented, _scratch  # noqa: E402
 
 try:
     from dtaidistance import dtw_ndim
@@ -81,6 +81,25 @@ def timed(function, repeats: int) -> tuple[float, float, object]:
         best_wall = min(best_wall, time.perf_counter() - wall)
         best_cpu = min(best_cpu, time.process_time() - cpu)
     return best_wall, best_cpu, result
+
+
+def timed_together(functions, rounds: int) -> list[tuple[float, float, object]]:
+    """:func:`timed` for ``(function, calls)`` pairs called in turn, so that each sees the same machine.
+
+    On a shared machine speed drifts by up to 2x within minutes; alternating
+    keeps that drift out of the ratios.  Each round calls every function
+    ``calls`` times in a row (the first call after another function's
+    gigabyte-sized arrays pays for fresh memory; the best of the row does not).
+    """
+    best = [[np.inf, np.inf, None] for _ in functions]
+    for _ in range(rounds):
+        for record, (function, calls) in zip(best, functions):
+            for _ in range(calls):
+                wall, cpu = time.perf_counter(), time.process_time()
+                record[2] = function()
+                record[0] = min(record[0], time.perf_counter() - wall)
+                record[1] = min(record[1], time.process_time() - cpu)
+    return [tuple(record) for record in best]
 
 
 def path_cost(V, W, path) -> float:
@@ -136,18 +155,16 @@ def main() -> None:
            ours_c / peer_c <= 1.5)
     report("  dtaidistance path costs the same", f"{cost:.6f}", f"{path_cost(V, W, peer_path):.6f}",
            1.0, "equal", agree)
-    exact_time = {3000: ours_w}
 
-    # 2. multiscale DTW against fastdtw radius 1 and against our exact DTW
-    multiscale_time = {}
+    # 2. multiscale DTW against fastdtw radius 1 and against our exact DTW, called in turn
+    multiscale_time, exact_time = {}, {}
     for n in (3000, 10000):
         V, W = warped_pair(n)
-        ms_w, ms_c, (ms_path, ms_cost) = timed(lambda: multiscale_dtw_path(V, W, fps=FPS), 3)
-        fd_w, fd_c, (_, fd_path) = timed(lambda: fastdtw(unit(V), unit(W), radius=1, dist=2), 3)
-        if n not in exact_time:
-            exact_time[n], _, (_, optimum) = timed(lambda: dtw_path(V, W), 1)
-        else:
-            optimum = dtw_path(V, W)[1]
+        (ms_w, ms_c, (ms_path, ms_cost)), (fd_w, fd_c, (_, fd_path)), (ex_w, _, (_, optimum)) = \
+            timed_together([(lambda: multiscale_dtw_path(V, W, fps=FPS), 3),
+                            (lambda: fastdtw(unit(V), unit(W), radius=1, dist=2), 3),
+                            (lambda: dtw_path(V, W), 1)], 3)
+        exact_time[n] = ex_w
         multiscale_time[n] = ms_w
         report(f"multiscale {n} warped vs fastdtw r=1 (wall)", f"{ms_w:.3f} s", f"{fd_w:.3f} s",
                ms_w / fd_w, "<= 2", ms_w / fd_w <= 2)
@@ -165,6 +182,8 @@ def main() -> None:
            growth <= 4.5)
 
     V, W = warped_pair(10000)
+    # the arrays the solver keeps between calls count as if this were the first call
+    _scratch.buffers.clear()
     memory = extra_memory(lambda: multiscale_dtw_path(V, W, fps=FPS))
     report("multiscale 10000x10000 peak extra memory", f"{memory:.1f} MB", "exact ~800 MB", None,
            "<= 100 MB", memory <= 100)

@@ -301,3 +301,19 @@ def test_through_costs_agree_between_the_two_solvers(monkeypatch):
     np.testing.assert_allclose(diagonal_through, row_through, rtol=1e-12)
     assert diagonal_optimum == pytest.approx(row_optimum, rel=1e-12)
     assert diagonal_through.min() == pytest.approx(row_optimum, rel=1e-12)
+
+
+def test_threads_keep_their_own_scratch_arrays():
+    # the anti-diagonal solver reuses its arrays between calls, one set per thread
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(12)
+    pairs = []
+    for _ in range(4):
+        V = smooth_walk(rng, 900, 4, 3)
+        pairs.append((V, time_warped(rng, V, noise=0.1)))
+    alone = [multiscale_dtw_path(V, W, fps=120) for V, W in pairs]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda pair: multiscale_dtw_path(*pair, fps=120), pairs * 3))
+    for (path, cost), (expected_path, expected_cost) in zip(together, alone * 3):
+        assert np.array_equal(path, expected_path) and cost == expected_cost

@@ -58,6 +58,7 @@ Examples
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d
@@ -391,6 +392,8 @@ _DIAGONAL_MIN_SEGMENT = 128
 # Rows per BLAS product when costs are computed for a narrow band (per-call overhead against
 # the product's empty corners; 16 and 32 measured fastest on the multiscale bands).
 _COST_BLOCK_ROWS = 16
+# Largest array (floats) the solver keeps between calls (32 MB).
+_SCRATCH_MAX = 1 << 22
 # Band cells per chunk of index arrays (0.5 MB of int64 each).
 _CHUNK_CELLS = 1 << 16
 # Two rounds agree when their segment inputs differ by a constant within this (relative) spread.
@@ -438,8 +441,8 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
     # a cell's place in its block's product is its row's base plus its index
     base = (rows - block_first) * span - c0 + band.lo - row_starts
     buffer = np.empty(int((span * _COST_BLOCK_ROWS).max()))
-    cost = layout.blank()
-    mirrored = None if mirror is None else mirror.blank()
+    cost = layout.blank("cost")
+    mirrored = None if mirror is None else mirror.blank("mirrored cost")
     for a, b, c, i, k in _cell_chunks(band):
         at = layout.cell_positions(i, k)
         within = np.repeat(base[a:b], band.width[a:b])
@@ -455,6 +458,32 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
     if mirror is not None:
         _clip_rounding(mirrored)
     return cost, mirrored
+
+
+class _Scratch(threading.local):
+    """Float arrays kept between calls, one per purpose (and thread).
+
+    Fresh memory costs a page fault per 4 KB on first touch, 2-3 us each on
+    the machines measured: the arrays of the anti-diagonal solver then cost a
+    fifth of its time.  Reusing them removes that; arrays above
+    ``_SCRATCH_MAX`` floats are allocated for the call alone.
+    """
+
+    def __init__(self):
+        self.buffers = {}
+
+    def infinite(self, purpose: str, size: int) -> np.ndarray:
+        if size > _SCRATCH_MAX:
+            return np.full(size, np.inf)
+        buffer = self.buffers.get(purpose)
+        if buffer is None or len(buffer) < size:
+            buffer = self.buffers[purpose] = np.empty(size)
+        out = buffer[:size]
+        out.fill(np.inf)
+        return out
+
+
+_scratch = _Scratch()
 
 
 class _Diagonals:
@@ -518,8 +547,8 @@ class _Diagonals:
         i = column - 1 + (k + k % 2 + self.base[g]) // 2
         return i, k - i
 
-    def blank(self) -> np.ndarray:
-        return np.full((self.S + 2) * self.G * self.R + 2, np.inf)
+    def blank(self, purpose: str) -> np.ndarray:
+        return _scratch.infinite(purpose, (self.S + 2) * self.G * self.R + 2)
 
     def slots(self, flat: np.ndarray) -> np.ndarray:
         """The ``(S + 2, G, R)`` view of a flat array."""
@@ -548,7 +577,7 @@ def _differ_by_constants(new: np.ndarray, old: np.ndarray) -> tuple[bool, np.nda
     return bool(np.all(spread <= _ROUNDS_AGREE * (1.0 + scale))), constant
 
 
-def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
+def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray, purpose: str = "values") -> np.ndarray:
     """Accumulated costs in the layout of :class:`_Diagonals` (flat), exact.
 
     All segments advance one diagonal per step, each from its two input
@@ -564,11 +593,19 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
     """
     S, G, R = layout.S, layout.G, layout.R
     GR = G * R
-    values = layout.blank()
+    values = layout.blank(purpose)
     slots = layout.slots(values)
     hand_over = layout.hand_over()
     slots[S:] = np.where(np.isfinite(layout.slots(cost)[S:]), 0.0, np.inf)
     origin = int(layout.position(0, 0))
+    # per step: the slot written, the two reads of the slot before, the slot two before, the costs
+    steps = []
+    for s in range(S):
+        at = (s + 2) * GR + 1
+        before = at - GR + s % 2 - 1
+        steps.append((values[at: at + GR], values[before: before + GR],
+                      values[before + 1: before + 1 + GR], values[at - 2 * GR: at - GR],
+                      cost[at: at + GR]))
     minimum, add = np.minimum, np.add
     for round_ in range(1, G + 2):
         inputs = values[hand_over]
@@ -579,13 +616,10 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
             if agree or round_ == G + 1:
                 break
         slots[:2, 1:] = inputs
-        for s in range(S):
-            at = (s + 2) * GR + 1
-            before = at - GR + s % 2 - 1
-            out = values[at: at + GR]
-            minimum(values[before: before + GR], values[before + 1: before + 1 + GR], out=out)
-            minimum(out, values[at - 2 * GR: at - GR], out=out)
-            add(out, cost[at: at + GR], out=out)
+        for s, (out, vertical, horizontal, diagonal, own) in enumerate(steps):
+            minimum(vertical, horizontal, out=out)
+            minimum(out, diagonal, out=out)
+            add(out, own, out=out)
             if s == 0:
                 # (0, 0) has no predecessor: its accumulated cost is its cost
                 values[origin] = cost[origin]
@@ -795,7 +829,7 @@ def _through_costs(A, B, band: _Band) -> tuple[np.ndarray, float]:
         layout, mirror = _Diagonals(band), _Diagonals(reversed_band)
         cost, mirrored = _diagonal_costs(A, B, band, layout, mirror)
         forward = _accumulate_diagonals(layout, cost)
-        backward = _accumulate_diagonals(mirror, mirrored)
+        backward = _accumulate_diagonals(mirror, mirrored, "mirrored values")
         through = np.empty(band.cells())
         for _, _, c, i, k in _cell_chunks(band):
             at = layout.cell_positions(i, k)
