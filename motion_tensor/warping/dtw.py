@@ -392,8 +392,8 @@ _DIAGONAL_MIN_SEGMENT = 128
 # Rows per BLAS product when costs are computed for a narrow band (per-call overhead against
 # the product's empty corners; 16 and 32 measured fastest on the multiscale bands).
 _COST_BLOCK_ROWS = 16
-# Largest array (floats) the solver keeps between calls (32 MB).
-_SCRATCH_MAX = 1 << 22
+# Largest array (floats) the solver keeps between calls (16 MB).
+_SCRATCH_MAX = 1 << 21
 # Band cells per chunk of index arrays (0.5 MB of int64 each).
 _CHUNK_CELLS = 1 << 16
 # Two rounds agree when their segment inputs differ by a constant within this (relative) spread.
@@ -464,9 +464,10 @@ class _Scratch(threading.local):
     """Float arrays kept between calls, one per purpose (and thread).
 
     Fresh memory costs a page fault per 4 KB on first touch, 2-3 us each on
-    the machines measured: the arrays of the anti-diagonal solver then cost a
-    fifth of its time.  Reusing them removes that; arrays above
-    ``_SCRATCH_MAX`` floats are allocated for the call alone.
+    the machines measured; reusing the solver's four layout arrays made a
+    10,000-frame multiscale alignment 6-9 % faster.  Arrays above
+    ``_SCRATCH_MAX`` floats are allocated for the call alone, so a thread
+    keeps at most four times that.
     """
 
     def __init__(self):
