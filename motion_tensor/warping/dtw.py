@@ -103,7 +103,7 @@ def _augmented(V: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         norm = np.sqrt(np.einsum("ij,ij->i", X, X))
         nonzero = norm > 0
         out = np.empty((len(X), X.shape[1] + 1))
-        out[:, :-1] = X * (sign / np.where(nonzero, norm, 1.0))[:, None]
+        np.multiply(X, (sign / np.where(nonzero, norm, 1.0))[:, None], out=out[:, :-1])
         out[:, -1] = nonzero
         return out
 
@@ -322,7 +322,12 @@ def _backtrack(D: np.ndarray, band: _Band) -> np.ndarray:
 
 
 def _path_cost(A, B, path: np.ndarray) -> float:
-    return float(_clip_rounding(np.einsum("kd,kd->k", A[path[:, 0]], B[path[:, 1]])).sum())
+    # in pieces: gathering the rows of a long path at once pages in megabytes of fresh memory
+    total = 0.0
+    for start in range(0, len(path), 4096):
+        piece = path[start:start + 4096]
+        total += float(_clip_rounding(np.einsum("kd,kd->k", A[piece[:, 0]], B[piece[:, 1]])).sum())
+    return total
 
 
 def _solve_band(A, B, band: _Band) -> np.ndarray:
@@ -430,28 +435,36 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
 
     With ``mirror`` (the layout of the reversed band) also in its array, where
     cell ``(i, j)`` is ``(n-1-i, m-1-j)``.  One BLAS product per block of
-    ``_COST_BLOCK_ROWS`` rows, into one small buffer that stays in cache.
+    ``_COST_BLOCK_ROWS`` rows; a chunk's products share one buffer, which is
+    then gathered from at once.
     """
     rows = np.arange(band.n)
-    block_first = rows - rows % _COST_BLOCK_ROWS
-    block_end = np.minimum(block_first + _COST_BLOCK_ROWS, band.n)
-    c0 = band.lo[block_first]
-    span = band.hi[block_end - 1] - c0
+    first = np.arange(0, band.n, _COST_BLOCK_ROWS)
+    end = np.minimum(first + _COST_BLOCK_ROWS, band.n)
+    c0 = band.lo[first]
+    span = band.hi[end - 1] - c0
+    size = (end - first) * span
     row_starts = _starts(band.width)
-    # a cell's place in its block's product is its row's base plus its index
-    base = (rows - block_first) * span - c0 + band.lo - row_starts
-    buffer = np.empty(int((span * _COST_BLOCK_ROWS).max()))
+    block = rows // _COST_BLOCK_ROWS
+    # a cell's place in its block's product, minus the block's place and plus the cell's index
+    base = (rows - first[block]) * span[block] - c0[block] + band.lo - row_starts
     cost = layout.blank("cost")
     mirrored = None if mirror is None else mirror.blank("mirrored cost")
+    products = None
     for a, b, c, i, k in _cell_chunks(band):
-        at = layout.cell_positions(i, k)
-        within = np.repeat(base[a:b], band.width[a:b])
+        blocks = slice(a // _COST_BLOCK_ROWS, -(-b // _COST_BLOCK_ROWS))
+        # the chunk's blocks one after another in one buffer
+        offsets = _starts(size[blocks])
+        total = int(offsets[-1] + size[blocks][-1])
+        if products is None or len(products) < total:
+            products = np.empty(total)
+        for x, y, s0, s, o in zip(first[blocks].tolist(), end[blocks].tolist(), c0[blocks].tolist(),
+                                  span[blocks].tolist(), offsets.tolist()):
+            np.matmul(A[x:y], B[s0:s0 + s].T, out=products[o: o + (y - x) * s].reshape(y - x, s))
+        within = np.repeat(base[a:b] + offsets[block[a:b] - blocks.start], band.width[a:b])
         within += np.arange(c, c + len(i))
-        for x in range(a, b, _COST_BLOCK_ROWS):
-            y, s0, s = min(x + _COST_BLOCK_ROWS, b), int(c0[x]), int(span[x])
-            np.matmul(A[x:y], B[s0:s0 + s].T, out=buffer[:(y - x) * s].reshape(y - x, s))
-            cells = slice(int(row_starts[x]) - c, int(row_starts[y - 1] + band.width[y - 1]) - c)
-            cost[at[cells]] = buffer[within[cells]]
+        at = layout.cell_positions(i, k)
+        cost[at] = products[within]
         if mirror is not None:
             mirrored[mirror.cell_positions(band.n - 1 - i, mirror.K - 1 - k)] = cost[at]
     _clip_rounding(cost)
