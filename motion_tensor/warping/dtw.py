@@ -654,17 +654,23 @@ def _backtrack_diagonals(layout: _Diagonals, values: np.ndarray) -> np.ndarray:
     value = memoryview(values)
     path = [position]
     append = path.append
+    two_slots = 2 * GR
     while position != origin:
-        before = position - GR
         # (i-1, j) and (i, j-1) are columns v-1, v of the slot before on even diagonals, v, v+1 on odd
-        up = before - 1 + slot % 2
-        diag, vertical, horizontal = value[before - GR], value[up], value[up + 1]
-        if diag <= vertical and diag <= horizontal:
-            position, slot = before - GR, slot - 2
-        elif vertical <= horizontal:
-            position, slot = up, slot - 1
+        up = position - GR - 1 + (slot & 1)
+        diag = position - two_slots
+        at_diag = value[diag]
+        at_up = value[up]
+        at_left = value[up + 1]
+        if at_diag <= at_up and at_diag <= at_left:
+            position = diag
+            slot -= 2
+        elif at_up <= at_left:
+            position = up
+            slot -= 1
         else:
-            position, slot = up + 1, slot - 1
+            position = up + 1
+            slot -= 1
         if slot < 2:
             position += jump[g]
             slot += S
