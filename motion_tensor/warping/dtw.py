@@ -603,7 +603,9 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray, purpose: str = "
     hand-over.  The optimal paths from different starts merge within a few
     dozen frames, so this takes 2 rounds on the coarser multiscale levels and
     4 on the full-rate one instead of one per segment (at most ``G + 1``:
-    round ``r`` makes segment ``r - 1`` exact).
+    round ``r`` makes segment ``r - 1`` exact).  ``purpose`` names the array
+    the result lives in (see :class:`_Scratch`): valid until the next call
+    with the same purpose on this thread.
     """
     S, G, R = layout.S, layout.G, layout.R
     GR = G * R
