@@ -277,7 +277,7 @@ def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkey
     i, k = (np.concatenate(x) for x in zip(*[c[3:] for c in dtw_module._cell_chunks(band)]))
     assert len(i) == band.cells()
     at = layout.cell_positions(i, k)
-    cost = dtw_module._diagonal_costs(A, B, band, layout)[0]
+    cost = dtw_module._diagonal_costs(A, B, band, layout)
     np.testing.assert_allclose(cost[at], cost_matrix(V, W)[i, k - i], atol=1e-14)
     assert np.isfinite(cost).sum() == band.cells()
     diagonals = dtw_module._accumulate_diagonals(layout, cost)
@@ -288,8 +288,12 @@ def test_anti_diagonal_lockstep_equals_the_row_recurrence(shape, segment, monkey
     assert dtw_module._path_cost(A, B, path) == pytest.approx(rows[-1], rel=1e-12)
 
 
-def test_through_costs_agree_between_the_two_solvers(monkeypatch):
+@pytest.mark.parametrize("segment", [6, 128])
+def test_through_costs_agree_between_the_two_solvers(segment, monkeypatch):
+    # forward and backward run side by side in one layout, each band's segments on their own
     monkeypatch.setattr(dtw_module, "_CHUNK_CELLS", 2000)
+    monkeypatch.setattr(dtw_module, "_DIAGONAL_MIN_SEGMENT", segment)
+    monkeypatch.setattr(dtw_module, "_DIAGONAL_SEGMENT", 0)
     rng = np.random.default_rng(11)
     V, W = random_inputs(rng, 500, 430, 3)
     A, B = dtw_module._augmented(V, W)

@@ -429,12 +429,11 @@ def _cell_chunks(band: _Band):
         yield a, b, c, i, k
 
 
-def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
-                    mirror: "_Diagonals | None" = None) -> tuple[np.ndarray, np.ndarray | None]:
+def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals") -> np.ndarray:
     """The cosine costs of the band's cells, laid out as ``layout`` lays out values.
 
-    With ``mirror`` (the layout of the reversed band) also in its array, where
-    cell ``(i, j)`` is ``(n-1-i, m-1-j)``.  One BLAS product per block of
+    A layout with the reversed band gets them there too, where cell ``(i, j)``
+    is ``(n-1-i, m-1-j)``.  One BLAS product per block of
     ``_COST_BLOCK_ROWS`` rows; a chunk's products share one buffer, which is
     then gathered from at once.
     """
@@ -449,7 +448,7 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
     # a cell's place in its block's product, minus the block's place and plus the cell's index
     base = (rows - first[block]) * span[block] - c0[block] + band.lo - row_starts
     cost = layout.blank("cost")
-    mirrored = None if mirror is None else mirror.blank("mirrored cost")
+    mirror = layout.mirror_corner
     products = None
     for a, b, c, i, k in _cell_chunks(band):
         blocks = slice(a // _COST_BLOCK_ROWS, -(-b // _COST_BLOCK_ROWS))
@@ -466,11 +465,10 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals",
         at = layout.cell_positions(i, k)
         cost[at] = products[within]
         if mirror is not None:
-            mirrored[mirror.cell_positions(band.n - 1 - i, mirror.K - 1 - k)] = cost[at]
-    _clip_rounding(cost)
-    if mirror is not None:
-        _clip_rounding(mirrored)
-    return cost, mirrored
+            mirrored = mirror[layout.K - 1 - k]
+            mirrored += band.n - 1 - i
+            cost[mirrored] = cost[at]
+    return _clip_rounding(cost)
 
 
 class _Scratch(threading.local):
@@ -519,31 +517,46 @@ class _Diagonals:
     ufunc calls on ``G R`` cells.
     """
 
-    def __init__(self, band: _Band):
+    def __init__(self, band: _Band, with_mirror: bool = False):
         n, m = band.n, band.m
         self.n, self.m, self.K = n, m, n + m - 1
+        bands = [band]
+        if with_mirror:
+            bands.append(_Band((m - band.hi)[::-1], (m - band.lo)[::-1], m))
         k = np.arange(self.K)
         # rows of diagonal k: the first whose last column reaches it, the last whose first does
-        top = np.searchsorted(band.hi - 1 + np.arange(n), k, side="left")
-        bottom = np.searchsorted(band.lo + np.arange(n), k, side="right") - 1
-        widest = int((bottom - top).max()) + 1
+        extents = [(np.searchsorted(b.hi - 1 + np.arange(n), k, side="left"),
+                    np.searchsorted(b.lo + np.arange(n), k, side="right") - 1) for b in bands]
+        widest = max(int((bottom - top).max()) + 1 for top, bottom in extents)
         S = 2 * (max(_DIAGONAL_MIN_SEGMENT, _DIAGONAL_SEGMENT * widest) // 2)
-        G = -(-self.K // S)
-        # lowest and highest 2v + base of each diagonal, at index k + 2
+        per_band = -(-self.K // S)
+        window = np.arange(per_band)[:, None] * S + np.arange(S + 2)
         none = np.iinfo(np.int64).max // 4
-        low, high = np.full(G * S + 2, none), np.full(G * S + 2, -none)
-        low[2:self.K + 2] = np.where(bottom >= top, 2 * top - k - k % 2, none)
-        high[2:self.K + 2] = np.where(bottom >= top, 2 * bottom - k - k % 2, -none)
-        window = np.arange(G)[:, None] * S + np.arange(S + 2)
-        base = low[window].min(axis=1)
-        base -= base % 2
-        R = int(((high[window].max(axis=1) - base) // 2).max()) + 3
-        self.S, self.G, self.R, self.base = S, G, R, base
+        bases, widths = [], []
+        for top, bottom in extents:
+            # lowest and highest 2v + base of each diagonal, at index k + 2
+            low, high = np.full(per_band * S + 2, none), np.full(per_band * S + 2, -none)
+            low[2:self.K + 2] = np.where(bottom >= top, 2 * top - k - k % 2, none)
+            high[2:self.K + 2] = np.where(bottom >= top, 2 * bottom - k - k % 2, -none)
+            base = low[window].min(axis=1)
+            base -= base % 2
+            bases.append(base)
+            widths.append(int(((high[window].max(axis=1) - base) // 2).max()))
+        G, R = per_band * len(bands), max(widths) + 3
+        self.S, self.G, self.R, self.base = S, G, R, np.concatenate(bases)
+        # the first segment of each band, which starts at the band's (0, 0) and takes no hand-over
+        self.starts = np.arange(len(bands)) * per_band
         # column c of segment g is column c - shift[g-1] of segment g-1
-        self.shift = (base[:-1] - base[1:]) // 2
-        # flat position of (i, k) is corner[k] + i
-        first_row = (k + k % 2 + base[k // S]) // 2
-        self.corner = ((k % S + 2) * G + k // S) * R + 2 - first_row
+        self.shift = (self.base[:-1] - self.base[1:]) // 2
+        # flat position of (i, k) is corner[k] + i (mirror_corner for the reversed band)
+        corners = []
+        for start in self.starts:
+            g = start + k // S
+            first_row = (k + k % 2 + self.base[g]) // 2
+            corners.append(((k % S + 2) * G + g) * R + 2 - first_row)
+        self.corner = corners[0]
+        self.mirror_corner = corners[1] if with_mirror else None
+        self.origins = [int(corner[0]) for corner in corners]
 
     def position(self, i, j):
         return self.corner[i + j] + i
@@ -570,9 +583,10 @@ class _Diagonals:
 
     def hand_over(self) -> np.ndarray:
         """Per segment ``g >= 1``: flat positions of segment ``g-1``'s last two slots in ``g``'s
-        columns (a guard cell where ``g-1`` has none), shape ``(2, G-1, R)``."""
+        columns (a guard cell where ``g-1`` has none or ``g`` starts a band), ``(2, G-1, R)``."""
         column = np.arange(self.R)[None, :] - self.shift[:, None]
         column = np.where((column >= 1) & (column <= self.R - 2), column, 0)
+        column[self.starts[1:] - 1] = 0
         segment = np.arange(self.G - 1)[:, None]
         return np.stack([1 + ((self.S + r) * self.G + segment) * self.R + column for r in (0, 1)])
 
@@ -591,7 +605,7 @@ def _differ_by_constants(new: np.ndarray, old: np.ndarray) -> tuple[bool, np.nda
     return bool(np.all(spread <= _ROUNDS_AGREE * (1.0 + scale))), constant
 
 
-def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray, purpose: str = "values") -> np.ndarray:
+def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
     """Accumulated costs in the layout of :class:`_Diagonals` (flat), exact.
 
     All segments advance one diagonal per step, each from its two input
@@ -603,17 +617,15 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray, purpose: str = "
     hand-over.  The optimal paths from different starts merge within a few
     dozen frames, so this takes 2 rounds on the coarser multiscale levels and
     4 on the full-rate one instead of one per segment (at most ``G + 1``:
-    round ``r`` makes segment ``r - 1`` exact).  ``purpose`` names the array
-    the result lives in (see :class:`_Scratch`): valid until the next call
-    with the same purpose on this thread.
+    round ``r`` makes segment ``r - 1`` exact).  The result lives in a
+    :class:`_Scratch` array: valid until the next call on this thread.
     """
     S, G, R = layout.S, layout.G, layout.R
     GR = G * R
-    values = layout.blank(purpose)
+    values = layout.blank("values")
     slots = layout.slots(values)
     hand_over = layout.hand_over()
     slots[S:] = np.where(np.isfinite(layout.slots(cost)[S:]), 0.0, np.inf)
-    origin = int(layout.position(0, 0))
     # per step: the slot written, the two reads of the slot before, the slot two before, the costs
     steps = []
     for s in range(S):
@@ -633,15 +645,19 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray, purpose: str = "
                 break
         slots[:2, 1:] = inputs
         for s, (out, vertical, horizontal, diagonal, own) in enumerate(steps):
-            minimum(vertical, horizontal, out=out)
-            minimum(out, diagonal, out=out)
-            add(out, own, out=out)
+            minimum(vertical, horizontal, out)
+            minimum(out, diagonal, out)
+            add(out, own, out)
             if s == 0:
                 # (0, 0) has no predecessor: its accumulated cost is its cost
-                values[origin] = cost[origin]
+                for origin in layout.origins:
+                    values[origin] = cost[origin]
     # segment g is off by offset_g, and inputs - used = offset_{g-1} - offset_g
     _, step = _differ_by_constants(inputs, slots[:2, 1:])
-    slots -= np.append(0.0, -np.cumsum(step))[None, :, None]
+    offset = np.append(0.0, -np.cumsum(step))
+    # every band starts exact at its own (0, 0)
+    offset -= np.repeat(offset[layout.starts], layout.G // len(layout.starts))
+    slots -= offset[None, :, None]
     return values
 
 
@@ -688,7 +704,7 @@ def _by_diagonals(band: _Band) -> bool:
 
 def _solve_diagonals(A, B, band: _Band) -> np.ndarray:
     layout = _Diagonals(band)
-    values = _accumulate_diagonals(layout, _diagonal_costs(A, B, band, layout)[0])
+    values = _accumulate_diagonals(layout, _diagonal_costs(A, B, band, layout))
     if not np.isfinite(values[layout.position(band.n - 1, band.m - 1)]):
         raise MotionTensorError("DTW window admits no warping path: the end cell is unreachable")
     return _backtrack_diagonals(layout, values)
@@ -845,21 +861,23 @@ def _through_costs(A, B, band: _Band) -> tuple[np.ndarray, float]:
 
     Forward plus backward accumulated cost minus the cell's own cost.
     """
-    m = band.m
-    reversed_band = _Band((m - band.hi)[::-1], (m - band.lo)[::-1], m)
     if _by_diagonals(band):
-        layout, mirror = _Diagonals(band), _Diagonals(reversed_band)
-        cost, mirrored = _diagonal_costs(A, B, band, layout, mirror)
-        forward = _accumulate_diagonals(layout, cost)
-        backward = _accumulate_diagonals(mirror, mirrored, "mirrored values")
+        # forward and backward in one pass: the reversed band's segments beside the band's
+        layout = _Diagonals(band, with_mirror=True)
+        cost = _diagonal_costs(A, B, band, layout)
+        values = _accumulate_diagonals(layout, cost)
         through = np.empty(band.cells())
         for _, _, c, i, k in _cell_chunks(band):
             at = layout.cell_positions(i, k)
+            # cell (i, j) is cell (n-1-i, m-1-j) of the reversed band
+            mirrored = layout.mirror_corner[layout.K - 1 - k]
+            mirrored += band.n - 1 - i
             out = through[c: c + len(i)]
-            np.add(forward[at], backward[mirror.cell_positions(band.n - 1 - i, mirror.K - 1 - k)],
-                   out=out)
+            np.add(values[at], values[mirrored], out=out)
             out -= cost[at]
-        return through, float(backward[mirror.position(band.n - 1, band.m - 1)])
+        return through, float(values[layout.mirror_corner[-1] + band.n - 1])
+    m = band.m
+    reversed_band = _Band((m - band.hi)[::-1], (m - band.lo)[::-1], m)
     forward = _accumulate(A, B, band)
     backward = _accumulate(_reversed(A), _reversed(B), reversed_band)
     # read backwards, the reversed band's cells are this band's cells in order
