@@ -515,6 +515,11 @@ class _Diagonals:
     band's anti-diagonals stay about as wide as the band is across, where its
     rows widen wherever the path runs flat; so a step of all segments is three
     ufunc calls on ``G R`` cells.
+
+    ``with_mirror`` adds the segments of the reversed band (cell ``(i, j)`` at
+    ``(n-1-i, m-1-j)``, positions from ``mirror_corner``) after the band's, so
+    that one pass computes forward and backward costs; ``starts`` lists each
+    band's first segment, which takes no hand-over.
     """
 
     def __init__(self, band: _Band, with_mirror: bool = False):
