@@ -650,9 +650,9 @@ def _accumulate_diagonals(layout: _Diagonals, cost: np.ndarray) -> np.ndarray:
                 break
         slots[:2, 1:] = inputs
         for s, (out, vertical, horizontal, diagonal, own) in enumerate(steps):
-            minimum(vertical, horizontal, out)
-            minimum(out, diagonal, out)
-            add(out, own, out)
+            minimum(vertical, horizontal, out=out)
+            minimum(out, diagonal, out=out)
+            add(out, own, out=out)
             if s == 0:
                 # (0, 0) has no predecessor: its accumulated cost is its cost
                 for origin in layout.origins:
