@@ -217,15 +217,21 @@ def test_multiscale_levels_and_arguments():
         multiscale_dtw_path(V, V[:, :2], fps=120)
 
 
-def test_level_averages_are_window_means():
+def test_levels_are_window_sums_whose_costs_are_those_of_the_means():
     rng = np.random.default_rng(9)
     X = rng.standard_normal((1003, 4))                      # odd lengths leave short last windows
-    for level, averages in enumerate(dtw_module._halving_averages(X, 6), start=1):
+    Y = rng.standard_normal((777, 4))
+    for level, (sums, other) in enumerate(zip(dtw_module._halving_sums(X, 6),
+                                              dtw_module._halving_sums(Y, 6)), start=1):
         starts = np.arange(0, len(X), 2 ** level)
+        expected = np.add.reduceat(X, starts, axis=0)
+        assert sums.shape == expected.shape
+        np.testing.assert_allclose(sums, expected, rtol=1e-12, atol=1e-13)
         counts = np.diff(np.append(starts, len(X)))
-        expected = np.add.reduceat(X, starts, axis=0) / counts[:, None]
-        assert averages.shape == expected.shape
-        np.testing.assert_allclose(averages, expected, rtol=1e-12, atol=1e-14)
+        other_starts = np.arange(0, len(Y), 2 ** level)
+        other_counts = np.diff(np.append(other_starts, len(Y)))
+        means_cost = cost_matrix(expected / counts[:, None], other / other_counts[:, None])
+        np.testing.assert_allclose(cost_matrix(sums, other), means_cost, atol=1e-12)
 
 
 def test_multiscale_path_is_optimal_in_its_final_band(monkeypatch):

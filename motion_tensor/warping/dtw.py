@@ -819,24 +819,24 @@ def dtw_path(V, W, window=None, memory: str = "auto") -> tuple[np.ndarray, float
 # ---------------------------------------------------------------------------
 # Public: iterative multiscale DTW
 
-def _halving_averages(X: np.ndarray, n_levels: int) -> list[np.ndarray]:
-    """Means of ``X`` over consecutive windows of 2, 4, ..., 2**(n_levels-1) frames.
+def _halving_sums(X: np.ndarray, n_levels: int) -> list[np.ndarray]:
+    """Sums of ``X`` over consecutive windows of 2, 4, ..., 2**(n_levels-1) frames.
 
-    The last window of a level may be shorter.  Each level sums pairs of the
-    previous level's window sums, so all levels together cost about one pass
-    over ``X``.
+    The last window of a level may be shorter.  The cosine cost does not see a
+    row's scale, so these align as the window means would.  Each level adds
+    pairs of the previous level's sums, so all levels together cost about one
+    pass over ``X``.
     """
-    sums, counts = X, np.ones(len(X))
-    averages = []
+    sums = []
     for _ in range(1, n_levels):
         # each even window plus the odd one after it (with an odd number the last stays alone)
-        pairs = len(sums) // 2
-        merged, merged_counts = sums[0::2].copy(), counts[0::2].copy()
-        merged[:pairs] += sums[1::2]
-        merged_counts[:pairs] += counts[1::2]
-        sums, counts = merged, merged_counts
-        averages.append(sums / counts[:, None])
-    return averages
+        pairs = len(X) // 2
+        merged = np.empty(((len(X) + 1) // 2, X.shape[1]))
+        np.add(X[0:2 * pairs:2], X[1::2], out=merged[:pairs])
+        merged[pairs:] = X[2 * pairs:]
+        sums.append(merged)
+        X = merged
+    return sums
 
 
 def _row_spans(path: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -1012,7 +1012,7 @@ def multiscale_dtw_path(V, W, fps: float, levels: int = 6, coarsest_hz: float = 
         n_levels -= 1
     A, B = _augmented(V, W)
     pyramid = [(A, B)] + [_augmented(V_level, W_level) for V_level, W_level in
-                          zip(_halving_averages(V, n_levels), _halving_averages(W, n_levels))]
+                          zip(_halving_sums(V, n_levels), _halving_sums(W, n_levels))]
 
     band = _Band.full(len(pyramid[-1][0]), len(pyramid[-1][1]))
     for level in range(n_levels - 1, 0, -1):
