@@ -194,6 +194,10 @@ class _Band:
     def cells(self) -> int:
         return int(self.width.sum())
 
+    def reversed(self) -> "_Band":
+        """The band of both sequences reversed: cell ``(i, j)`` becomes ``(n-1-i, m-1-j)``."""
+        return _Band((self.m - self.hi)[::-1], (self.m - self.lo)[::-1], self.m)
+
 
 def _row_blocks(band: _Band):
     """Row ranges ``[a, b)`` whose dense column span is worth one BLAS product.
@@ -448,7 +452,6 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals") -> np.ndarray:
     # a cell's place in its block's product, minus the block's place and plus the cell's index
     base = (rows - first[block]) * span[block] - c0[block] + band.lo - row_starts
     cost = layout.blank("cost")
-    mirror = layout.mirror_corner
     products = None
     for a, b, c, i, k in _cell_chunks(band):
         blocks = slice(a // _COST_BLOCK_ROWS, -(-b // _COST_BLOCK_ROWS))
@@ -464,10 +467,8 @@ def _diagonal_costs(A, B, band: _Band, layout: "_Diagonals") -> np.ndarray:
         within += np.arange(c, c + len(i))
         at = layout.cell_positions(i, k)
         cost[at] = products[within]
-        if mirror is not None:
-            mirrored = mirror[layout.K - 1 - k]
-            mirrored += band.n - 1 - i
-            cost[mirrored] = cost[at]
+        if layout.mirror_corner is not None:
+            cost[layout.mirror_positions(i, k)] = cost[at]
     return _clip_rounding(cost)
 
 
@@ -475,10 +476,10 @@ class _Scratch(threading.local):
     """Float arrays kept between calls, one per purpose (and thread).
 
     Fresh memory costs a page fault per 4 KB on first touch, 2-3 us each on
-    the machines measured; reusing the solver's four layout arrays made a
-    10,000-frame multiscale alignment 6-9 % faster.  Arrays above
-    ``_SCRATCH_MAX`` floats are allocated for the call alone, so a thread
-    keeps at most four times that.
+    the machines measured; reusing the solver's layout arrays (its costs and
+    its accumulated costs) made a 10,000-frame multiscale alignment 6-9 %
+    faster.  Arrays above ``_SCRATCH_MAX`` floats are allocated for the call
+    alone, so a thread keeps at most twice that.
     """
 
     def __init__(self):
@@ -527,7 +528,7 @@ class _Diagonals:
         self.n, self.m, self.K = n, m, n + m - 1
         bands = [band]
         if with_mirror:
-            bands.append(_Band((m - band.hi)[::-1], (m - band.lo)[::-1], m))
+            bands.append(band.reversed())
         k = np.arange(self.K)
         # rows of diagonal k: the first whose last column reaches it, the last whose first does
         extents = [(np.searchsorted(b.hi - 1 + np.arange(n), k, side="left"),
@@ -569,6 +570,12 @@ class _Diagonals:
     def cell_positions(self, i: np.ndarray, k: np.ndarray) -> np.ndarray:
         positions = self.corner[k]
         positions += i
+        return positions
+
+    def mirror_positions(self, i: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Positions of cells ``(i, k - i)`` where the reversed band holds them."""
+        positions = self.mirror_corner[self.K - 1 - k]
+        positions += self.n - 1 - i
         return positions
 
     def cells(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -874,15 +881,11 @@ def _through_costs(A, B, band: _Band) -> tuple[np.ndarray, float]:
         through = np.empty(band.cells())
         for _, _, c, i, k in _cell_chunks(band):
             at = layout.cell_positions(i, k)
-            # cell (i, j) is cell (n-1-i, m-1-j) of the reversed band
-            mirrored = layout.mirror_corner[layout.K - 1 - k]
-            mirrored += band.n - 1 - i
             out = through[c: c + len(i)]
-            np.add(values[at], values[mirrored], out=out)
+            np.add(values[at], values[layout.mirror_positions(i, k)], out=out)
             out -= cost[at]
-        return through, float(values[layout.mirror_corner[-1] + band.n - 1])
-    m = band.m
-    reversed_band = _Band((m - band.hi)[::-1], (m - band.lo)[::-1], m)
+        return through, float(values[layout.mirror_positions(np.int64(0), np.int64(0))])
+    reversed_band = band.reversed()
     forward = _accumulate(A, B, band)
     backward = _accumulate(_reversed(A), _reversed(B), reversed_band)
     # read backwards, the reversed band's cells are this band's cells in order
