@@ -72,19 +72,8 @@ def unit(X):
     return X / np.linalg.norm(X, axis=1, keepdims=True)
 
 
-def timed(function, repeats: int) -> tuple[float, float, object]:
-    """Best wall and CPU seconds over ``repeats`` calls, and the last result."""
-    best_wall = best_cpu = np.inf
-    for _ in range(repeats):
-        wall, cpu = time.perf_counter(), time.process_time()
-        result = function()
-        best_wall = min(best_wall, time.perf_counter() - wall)
-        best_cpu = min(best_cpu, time.process_time() - cpu)
-    return best_wall, best_cpu, result
-
-
 def timed_together(functions, rounds: int) -> list[tuple[float, float, object]]:
-    """:func:`timed` for ``(function, calls)`` pairs called in turn, so that each sees the same machine.
+    """Best wall and CPU seconds, and the last result, of ``(function, calls)`` pairs called in turn.
 
     On a shared machine speed drifts by up to 2x within minutes; alternating
     keeps that drift out of the ratios.  Each round calls every function
@@ -100,6 +89,11 @@ def timed_together(functions, rounds: int) -> list[tuple[float, float, object]]:
                 record[0] = min(record[0], time.perf_counter() - wall)
                 record[1] = min(record[1], time.process_time() - cpu)
     return [tuple(record) for record in best]
+
+
+def timed(function, repeats: int) -> tuple[float, float, object]:
+    """Best wall and CPU seconds over ``repeats`` calls, and the last result."""
+    return timed_together([(function, repeats)], 1)[0]
 
 
 def path_cost(V, W, path) -> float:
@@ -157,15 +151,14 @@ def main() -> None:
            1.0, "equal", agree)
 
     # 2. multiscale DTW against fastdtw radius 1 and against our exact DTW, called in turn
-    multiscale_time, exact_time = {}, {}
+    pairs, exact_time = {}, {}
     for n in (3000, 10000):
-        V, W = warped_pair(n)
+        V, W = pairs[n] = warped_pair(n)
         (ms_w, ms_c, (ms_path, ms_cost)), (fd_w, fd_c, (_, fd_path)), (ex_w, _, (_, optimum)) = \
             timed_together([(lambda: multiscale_dtw_path(V, W, fps=FPS), 3),
                             (lambda: fastdtw(unit(V), unit(W), radius=1, dist=2), 3),
                             (lambda: dtw_path(V, W), 1)], 3)
         exact_time[n] = ex_w
-        multiscale_time[n] = ms_w
         report(f"multiscale {n} warped vs fastdtw r=1 (wall)", f"{ms_w:.3f} s", f"{fd_w:.3f} s",
                ms_w / fd_w, "<= 2", ms_w / fd_w <= 2)
         report("  same, CPU time", f"{ms_c:.3f} s", f"{fd_c:.3f} s", ms_c / fd_c, "<= 2",
@@ -177,7 +170,11 @@ def main() -> None:
         fd_cost = path_cost(V, W, fd_path)
         report("  cost / optimum: ours | fastdtw", f"{ms_cost / optimum:.5f}",
                f"{fd_cost / optimum:.5f}", ms_cost / optimum, "<= 1.01", ms_cost / optimum <= 1.01)
-    growth = multiscale_time[10000] / multiscale_time[3000]
+    # the two lengths in turn too, so that a drift of the machine's speed does not pose as growth
+    (short_w, _, _), (long_w, _, _) = timed_together(
+        [(lambda: multiscale_dtw_path(*pairs[3000], fps=FPS), 3),
+         (lambda: multiscale_dtw_path(*pairs[10000], fps=FPS), 3)], 3)
+    growth = long_w / short_w
     report("multiscale time 3000 -> 10000 frames", f"x{growth:.2f}", "", growth, "<= 4.5",
            growth <= 4.5)
 
