@@ -28,6 +28,7 @@ from .tensor import (
     pca_baseline,
 )
 from .synthetic import synthetic_motions
+from .quality import MotionQuality, motion_quality
 from .ratings import (
     RATING_SCALE, RatingSession, analyse_ratings, import_ratings, load_session, model_clips,
     parse_rank_settings, rating_session, read_ratings_csv, session_rows, write_ratings_analysis,
@@ -53,7 +54,7 @@ __all__ = [
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
     "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
     "build_tensor", "MotionTensor", "hosvd", "MotionModel", "load_model", "memory_percent",
-    "e_mot", "e_total", "pca_baseline", "synthetic_motions",
+    "e_mot", "e_total", "pca_baseline", "synthetic_motions", "motion_quality", "MotionQuality",
     "RATING_SCALE", "parse_rank_settings", "rating_session", "model_clips", "RatingSession", "load_session",
     "session_rows", "write_ratings_csv", "read_ratings_csv", "import_ratings", "analyse_ratings",
     "write_ratings_analysis",
