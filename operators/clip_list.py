@@ -51,19 +51,33 @@ class MOTION_TENSOR_OT_set_labels(bpy.types.Operator):
         return change.result
 
 
+def _alive(block, collection) -> bool:
+    """Whether ``block`` is still in ``collection`` (False for None, or a data-block already removed)."""
+    try:
+        return block is not None and collection.get(block.name) == block
+    except ReferenceError:  # removed through another clip or by a build replacing it
+        return False
+
+
 def remove_clips(scene, indices) -> int:
     """Remove the clips at ``indices`` from the list, with their Actions and the armatures no
-    remaining clip uses; returns how many were removed."""
+    remaining clip uses; returns how many were removed.
+
+    Clips share armatures (one per skeleton), and an armature may be gone already (a build or a
+    comparison replaced it): each data-block is removed once, and only while it exists.
+    """
     clips = scene.motion_tensor.clips
     doomed = sorted(set(indices), reverse=True)
-    gone = [(clips[i].action, clips[i].armature) for i in doomed]
+    actions = [clips[i].action for i in doomed]
+    armatures = {a.as_pointer(): a for a in (clips[i].armature for i in doomed) if _alive(a, bpy.data.objects)}
     for i in doomed:
         clips.remove(i)
-    kept_armatures = {c.armature for c in clips}
-    for action, armature in gone:
-        if action is not None and action.name in bpy.data.actions:
+    kept = {c.armature.as_pointer() for c in clips if _alive(c.armature, bpy.data.objects)}
+    for action in actions:
+        if _alive(action, bpy.data.actions):
             bpy.data.actions.remove(action)
-        if armature is not None and armature.name in bpy.data.objects and armature not in kept_armatures:
+    for pointer, armature in armatures.items():
+        if pointer not in kept and _alive(armature, bpy.data.objects):
             remove_armature(armature)
     scene.motion_tensor.active_clip_index = min(scene.motion_tensor.active_clip_index, max(len(clips) - 1, 0))
     return len(doomed)

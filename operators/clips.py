@@ -33,7 +33,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import SceneChange, change_scene_timing, error_text, output_path
+from .scene_change import IMPORT_WARNING, SceneChange, change_scene_timing, error_text, output_path
 
 
 def _file_paths(operator) -> list[str]:
@@ -114,6 +114,9 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
             if not clips:
                 raise ValueError(f"none of the {len(paths)} files could be imported")
             self._update_scene(scene, clips, longest)
+            partial = partial_read_warning(clips)
+            if partial:
+                self.report({'WARNING'}, partial)
             scene.motion_tensor.active_clip_index = len(scene.motion_tensor.clips) - 1
             n_new = len(created - {None})
             self.report({'INFO'}, f"Imported {len(clips) - len(refreshed)} clips on {n_new or 'existing'} "
@@ -196,7 +199,30 @@ def _key_clip(context, bridge, clip, motion, keyed):
     clip.source_path = os.path.abspath(motion.source)
     clip.fps = motion.fps
     clip.frames = motion.n_frames
+    warning = _partial_read(motion)
+    if warning:
+        clip[IMPORT_WARNING] = warning
+    else:  # read whole this time
+        clip.pop(IMPORT_WARNING, None)
     return made
+
+
+def _partial_read(motion) -> str:
+    """What the reader left out of ``motion``'s file, in a few words ('' when it read it whole)."""
+    truncated = motion.metadata.get("truncated")
+    if truncated:
+        return f"truncated, kept {truncated['kept']} of {truncated['declared']} frames"
+    return "; ".join(motion.metadata.get("warnings", ()))
+
+
+def partial_read_warning(clips) -> str | None:
+    """One warning naming the clips whose files were not read whole and what was kept (Import says it,
+    Build repeats it for the clips it uses); None when every file was read whole."""
+    partial = [f"{os.path.basename(c.source_path) or c.name}: {c[IMPORT_WARNING]}" for c in clips
+               if c.get(IMPORT_WARNING)]
+    if not partial:
+        return None
+    return f"{len(partial)} clip file(s) were not read whole: {'; '.join(partial)}"
 
 
 def clip_timing(clip) -> str:

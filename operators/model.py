@@ -13,6 +13,7 @@ import bpy
 from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from .clips import partial_read_warning
 from .compare import clear_comparison
 from .packed_model import (NATURAL_MODES, NeedsModel, packed_bytes, scene_model, show_model, sparse_keys_warning,
                            store_model)
@@ -137,8 +138,9 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
                 window_manager.progress_update(len(clips) + 3)
             finally:
                 window_manager.progress_end()
-            if sparse:
-                self.report({'WARNING'}, sparse)
+            for warning in (partial_read_warning(clips), sparse):
+                if warning:
+                    self.report({'WARNING'}, warning)
             imputed = int((~tensor.observed).sum())
             retargeted = tensor.reference.get("retargeted", {})
             self.report({'INFO'}, f"Built a {settings.tensor_shape} model from {len(clips)} clips"

@@ -9,7 +9,7 @@ Every operator's ``execute`` runs its work inside :class:`SceneChange`::
 
 On entry it records the data-blocks that exist and snapshots the scene's
 MotionTensor state (the packed model, sliders, ranks, the values of the
-listed clips, panel values, the Retarget panel's target, bone map and values, scene timing); on one of those errors it removes
+listed clips and their import warnings, panel values, the Retarget panel's target, bone map and values, scene timing); on one of those errors it removes
 the data-blocks, clips and ratings that were added, puts the state back,
 reports ``"<failure>: <error>"`` and ``result`` is ``{'CANCELLED'}``.
 Data-blocks a failed change had already removed (a display armature
@@ -25,6 +25,9 @@ import bpy
 
 from .packed_model import MODEL_PROPERTY, set_model_bytes
 
+#: Clip-list item ID property: why the clip's file was not read whole ("truncated, kept 529 of 1247
+#: frames"), set by Import and repeated by Build for the clips it uses.
+IMPORT_WARNING = "import_warning"
 #: What an operator refuses with (MotionTensorError is a ValueError, KeyError a LookupError).
 REFUSALS = (ValueError, LookupError, OSError)
 #: Data-blocks an operator may create, removed again on failure.
@@ -154,8 +157,8 @@ class SceneChange:
         self._target = settings.target
         self._sliders = _rows(settings.weights, _SLIDER_FIELDS)
         self._ranks = _rows(settings.mode_ranks, _RANK_FIELDS)
-        self._clips = [{name: getattr(c, name) for name in _scalar_names(c) + ["action", "armature"]}
-                       for c in settings.clips]
+        self._clips = [({name: getattr(c, name) for name in _scalar_names(c) + ["action", "armature"]},
+                        c.get(IMPORT_WARNING)) for c in settings.clips]
         self._n_ratings = len(settings.ratings)
         retarget = settings.retarget
         self._retarget = ({name: getattr(retarget, name) for name in _scalar_names(retarget)},
@@ -217,7 +220,11 @@ class SceneChange:
     def _put_clips(self, clips) -> None:
         while len(clips) > len(self._clips):
             clips.remove(len(clips) - 1)
-        for clip, values in zip(clips, self._clips):
+        for clip, (values, warning) in zip(clips, self._clips):
+            if warning is None:
+                clip.pop(IMPORT_WARNING, None)
+            else:
+                clip[IMPORT_WARNING] = warning
             for name, value in values.items():
                 try:
                     if getattr(clip, name) != value:

@@ -427,6 +427,8 @@ def test_damaged_ends_load_the_complete_frames_with_a_warning(tmp_path, case):
     warning = caught[0].message
     assert (warning.path, warning.line) == (str(path), line) and fragment in warning.message
     assert motion.metadata["warnings"] == [f"line {line}: {warning.message}"]
+    # what an interface says of the file (issue 23 #2): how many of the declared frames it holds
+    assert motion.metadata.get("truncated") == ({"kept": 1, "declared": 2} if n_frames < 2 else None)
     complete = read_bvh(write(tmp_path, WALKER, "complete.bvh"))
     assert np.array_equal(motion.rotations, complete.rotations[:n_frames])
 
@@ -611,10 +613,20 @@ def test_random_skeletons_with_any_channels_round_trip(tmp_path, seed):
         assert list(again.skeleton.rotation_channels(new)[:len(kept)]) == kept
 
 
-def test_zero_frames_round_trip(tmp_path):
-    empty = human_motion()[0:0]
-    again = read_bvh(save(empty, tmp_path / "empty.bvh"))
-    assert again.n_frames == 0 and again.skeleton.names == empty.skeleton.names
+def test_a_clip_without_frames_is_refused_by_name(tmp_path):
+    """'Frames: 0' (issue 23 #1): no clip to key, time-warp or model; refused with its file and line,
+    and never written."""
+    path = save(human_motion()[:1], tmp_path / "empty.bvh")
+    text = path.read_text()
+    header, frames = text.split("Frames: 1")
+    path.write_text(header + "Frames: 0\n" + frames.split("\n", 2)[1] + "\n")
+    frames_line = header.count("\n") + 1
+    with pytest.raises(MocapFormatError, match=rf"empty\.bvh:{frames_line}: the file has no frames") as refused:
+        load(path)
+    assert refused.value.path == str(path) and refused.value.line == frames_line
+    with pytest.raises(MotionTensorError, match="has no frames"):
+        save(human_motion()[0:0], tmp_path / "none.bvh")
+    assert not (tmp_path / "none.bvh").exists()
 
 
 def test_failed_write_leaves_the_old_file(tmp_path):

@@ -303,6 +303,9 @@ def _parse_motion_header(lines: list[str], motion_index: int,
     if not _is_count(count_word):
         raise MocapFormatError(f"expected a frame count (a non-negative integer), "
                                f"found {_shorten(count_word)!r}", path, count_line)
+    if int(count_word) == 0:
+        raise MocapFormatError("the file has no frames ('Frames: 0'); expected a clip of at least one frame",
+                               path, count_line)
     try:
         frame_time = float(time_word)
     except ValueError:
@@ -591,7 +594,8 @@ def read_bvh(path: str | os.PathLike, scale: float | None = None, fps: float | N
     MocapFormatError
         For anything that is not a well-formed BVH file (empty, binary,
         missing sections, a malformed hierarchy, a bad line between frames,
-        no complete frame), with the file, the line and what was expected.
+        ``Frames: 0`` or no complete frame), with the file, the line and what
+        was expected.
 
     Warns
     -----
@@ -600,7 +604,8 @@ def read_bvh(path: str | os.PathLike, scale: float | None = None, fps: float | N
         declares, possibly a partial last line) or has lines after its last
         complete frame that are not frames (or lines beyond the declared
         count): the complete frames are loaded and the warning is also kept
-        in ``metadata["warnings"]``.  Blender's importer and most others
+        in ``metadata["warnings"]``; a file cut off also gets
+        ``metadata["truncated"] = {"kept": frames loaded, "declared": count}``.  Blender's importer and most others
         load such files too, and an interrupted export or copy is the usual
         cause: the frames it holds are good.  A bad line *followed* by
         complete frames is refused instead, since loading around it would
@@ -649,6 +654,8 @@ def read_bvh(path: str | os.PathLike, scale: float | None = None, fps: float | N
     if warning is not None:
         message, line = warning
         metadata["warnings"] = [f"line {line}: {message}"]
+        if len(values) < n_frames:
+            metadata["truncated"] = {"kept": len(values), "declared": n_frames}
         warnings.warn(MocapFormatWarning(message, path, line), stacklevel=2)
 
     length = units["scale"]
@@ -885,8 +892,8 @@ def save_bvh(motion: Motion, path: str | os.PathLike, *, scale: float = 1.0) -> 
         The file cannot be written (missing folder, a parent that is a file,
         permissions, a full device); the message names ``path``.
     MotionTensorError
-        If the motion has non-finite values, ``scale`` is not positive, or
-        joint names cannot be written.
+        If the motion has no frames or non-finite values, ``scale`` is not
+        positive, or joint names cannot be written.
     """
     path = os.fspath(path)
     scale = float(scale)
@@ -897,6 +904,8 @@ def save_bvh(motion: Motion, path: str | os.PathLike, *, scale: float = 1.0) -> 
               *skeleton.end_sites.values()] + ([] if motion.offsets is None else [motion.offsets])
     if not all(np.all(np.isfinite(a)) for a in arrays):
         raise MotionTensorError(f"cannot write {path}: motion {motion.name!r} has non-finite values")
+    if motion.n_frames == 0:  # the reader refuses 'Frames: 0': write no file it cannot read
+        raise MotionTensorError(f"cannot write {path}: motion {motion.name!r} has no frames")
     names = _file_names(skeleton)
     layout = _export_channels(motion)
     length_format = f"%.{max(0, math.ceil(9 + math.log10(scale)))}f"
