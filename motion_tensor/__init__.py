@@ -31,8 +31,8 @@ from .synthetic import synthetic_motions
 from .quality import MotionQuality, motion_quality
 from .ratings import (
     RATING_SCALE, RatingSession, analyse_ratings, import_ratings, load_session, model_clips,
-    parse_rank_settings, rating_session, read_ratings_csv, session_rows, write_ratings_analysis,
-    write_ratings_csv,
+    parse_rank_settings, rating_session, read_rating_sheet, read_ratings_csv, session_rows, key_path,
+    write_rating_sheet, write_ratings_analysis, write_ratings_csv,
 )
 
 from .analysis import (Classification, blended_timing, classify, confidence, leave_one_out_errors,
@@ -56,7 +56,8 @@ __all__ = [
     "build_tensor", "MotionTensor", "hosvd", "MotionModel", "load_model", "memory_percent",
     "e_mot", "e_total", "pca_baseline", "synthetic_motions", "motion_quality", "MotionQuality",
     "RATING_SCALE", "parse_rank_settings", "rating_session", "model_clips", "RatingSession", "load_session",
-    "session_rows", "write_ratings_csv", "read_ratings_csv", "import_ratings", "analyse_ratings",
+    "session_rows", "write_ratings_csv", "read_ratings_csv", "key_path", "write_rating_sheet",
+    "read_rating_sheet", "import_ratings", "analyse_ratings",
     "write_ratings_analysis",
     "project", "classify", "Classification", "transfer", "blended_timing", "retime", "source_frames",
     "confidence", "leave_one_out_errors",

@@ -9,8 +9,13 @@ workflow; the Blender layer renders and shows what it plans.
   rank).
 - :func:`rating_session` plans a session: every (clip, ranks) pair once, in a
   seeded random order, the original shown as "A" or "B" at random (balanced).
-  A :class:`RatingSession` saves to and loads from ``session.json`` and takes
-  the ratings back from a CSV (:func:`import_ratings`).
+  A :class:`RatingSession` saves to and loads from JSON and takes the
+  ratings back from a CSV (:func:`import_ratings`).
+- A blind session rated outside Blender hands the rater only the videos and
+  a sheet of pair numbers (:func:`write_rating_sheet`, columns
+  :data:`SHEET_COLUMNS`); what each pair is stays in the session, saved as the
+  key file beside the rater's folder (:func:`key_path`), and
+  :func:`import_ratings` joins the filled sheet with it.
 - :func:`session_rows` turns a session into rows of the ratings CSV, with the
   memory and E_mot of every pair computed on the model;
   :func:`write_ratings_csv` and :func:`read_ratings_csv` are the CSV's one
@@ -55,7 +60,8 @@ __all__ = [
     "RATING_SCALE", "CANNOT_TELL", "CSV_COLUMNS", "SESSION_FORMAT", "grade_of", "parse_rating",
     "format_ranks", "parse_rank_setting", "parse_rank_settings", "RatingEntry", "RatingSession",
     "rating_session", "model_clips", "load_session", "RatingRow", "session_rows", "ratings_csv_text",
-    "write_ratings_csv", "read_ratings_csv", "import_ratings", "SettingSummary", "RatingsAnalysis",
+    "write_ratings_csv", "read_ratings_csv", "SHEET_COLUMNS", "SheetRow", "key_path", "write_rating_sheet",
+    "read_rating_sheet", "import_ratings", "SettingSummary", "RatingsAnalysis",
     "analyse_ratings", "visibility_threshold", "ratings_markdown", "write_ratings_analysis",
 ]
 
@@ -73,6 +79,11 @@ CANNOT_TELL = ("CANNOT_TELL", "Cannot tell", "The rater could not judge this pai
 #: Columns of the ratings CSV, in the order the writer puts them (the reader takes any order).
 CSV_COLUMNS = ("rater", "clip", "ranks", "memory_percent", "e_mot", "original_side", "rating",
                "seconds_watched")
+#: Columns of the rater's sheet: the pair's number in showing order (the video ``pair_NN``) and the
+#: answers; nothing that tells which clip, ranks or side a pair is.
+SHEET_COLUMNS = ("pair", "rating", "seconds_watched")
+#: How the key file beside a rater's folder ends: ``session/`` -> ``session.key.json``.
+KEY_SUFFIX = ".key.json"
 SESSION_FORMAT = "motion-tensor-rating-session"
 SESSION_FORMAT_VERSION = 1
 SIDES = ("A", "B")
@@ -310,7 +321,7 @@ class RatingSession:
         return cls(rater, seed, blind, parsed)
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the session as JSON (``session.json``) atomically."""
+        """Write the session as JSON atomically (e.g. as the key file, :func:`key_path`)."""
         with atomic_write(path, "w") as file:
             json.dump(self.to_dict(), file, indent=1)
             file.write("\n")
@@ -442,38 +453,34 @@ class RatingRow:
         return None if self.rating is None else grade_of(self.rating)
 
 
-def session_rows(session: RatingSession, model=None, sheet: bool = False) -> list[RatingRow]:
+def session_rows(session: RatingSession, model=None) -> list[RatingRow]:
     """The session's pairs as CSV rows, in showing order.
 
     With ``model``, each row gets the memory % of the model truncated to its
     ranks and the E_mot (:func:`~motion_tensor.tensor.metrics.e_mot`) between
     the clip's aligned original and its reconstruction at those ranks, as the
-    Compare panel shows them.  ``sheet=True`` gives the rater's blank sheet
-    for rating outside Blender: no memory, no E_mot, no ratings, and in blind
-    sessions no original side; :func:`import_ratings` puts the filled sheet
-    back into the session.
+    Compare panel shows them.  The rows name each pair's clip, ranks and
+    original side: they are the experimenter's, not the rater's (who gets
+    :func:`write_rating_sheet`'s sheet).
     """
     from .tensor.metrics import e_mot
 
-    measured = model is not None and not sheet
-    if measured:
+    if model is not None:
         _check_pairs(model, [e.clip for e in session.entries], [e.ranks for e in session.entries])
         cells = _clip_cells(model)
         truncated = {}  # one truncation per rank setting
     rows = []
     for entry in session.entries:
         memory = error = None
-        if measured:
+        if model is not None:
             setting = frozenset(entry.ranks.items())
             if setting not in truncated:
                 truncated[setting] = model.truncate(entry.ranks)
             cell = cells[entry.clip]
             memory = truncated[setting].memory_percent()
             error = e_mot(model.tensor.motion(cell), truncated[setting].reconstruct(cell))
-        rows.append(RatingRow(
-            session.rater, entry.clip, dict(entry.ranks), memory, error,
-            None if sheet and session.blind else entry.original_side,
-            None if sheet else entry.rating, None if sheet else entry.seconds_watched))
+        rows.append(RatingRow(session.rater, entry.clip, dict(entry.ranks), memory, error, entry.original_side,
+                              entry.rating, entry.seconds_watched))
     return rows
 
 
@@ -515,16 +522,8 @@ def _number(text: str, where: str, column: str, minimum: float | None = 0.0) -> 
     return value
 
 
-def read_ratings_csv(path: str | os.PathLike) -> list[RatingRow]:
-    """The rows of a ratings CSV, every cell checked.
-
-    The header must hold exactly :data:`CSV_COLUMNS`, in any order; unknown
-    and missing columns are refused, naming them.  Cells may be empty (a
-    rating sheet not filled in yet) except ``clip`` and ``ranks``.  Ratings
-    are read by :func:`parse_rating`.  Any bad cell raises a
-    :class:`MotionTensorError` naming ``file:line``, the column and what was
-    expected; nothing is returned then.
-    """
+def _csv_header(path: str | os.PathLike):
+    """``(shown path, csv reader past the header, header)`` of a UTF-8 CSV file; empty: header ``[]``."""
     shown = os.fspath(path)
     try:
         with open(path, encoding="utf-8-sig", newline="") as file:
@@ -537,16 +536,40 @@ def read_ratings_csv(path: str | os.PathLike) -> list[RatingRow]:
     try:
         header = [name.strip() for name in next(reader)]
     except StopIteration:
-        raise MotionTensorError(f"{shown}: empty file; expected the header {','.join(CSV_COLUMNS)}") from None
-    unknown = [name for name in header if name not in CSV_COLUMNS]
-    missing = [name for name in CSV_COLUMNS if name not in header]
+        header = []
+    except csv.Error as err:
+        raise MotionTensorError(f"{shown}:1: not valid CSV ({err})") from None
+    return shown, reader, header
+
+
+def _csv_reader(path: str | os.PathLike, columns: Sequence[str]):
+    """:func:`_csv_header`, the header checked to hold exactly ``columns`` (any order)."""
+    shown, reader, header = _csv_header(path)
+    if not header:
+        raise MotionTensorError(f"{shown}: empty file; expected the header {','.join(columns)}")
+    unknown = [name for name in header if name not in columns]
+    missing = [name for name in columns if name not in header]
     repeated = sorted({name for name in header if header.count(name) > 1})
     if unknown or missing or repeated:
         problems = [f"{kind} column{'s' * (len(names) > 1)} {', '.join(map(_shown, names))}"
                     for kind, names in (("unknown", unknown), ("missing", missing), ("repeated", repeated))
                     if names]
         raise MotionTensorError(f"{shown}:1: " + "; ".join(problems) +
-                                f"; expected the columns {', '.join(CSV_COLUMNS)}")
+                                f"; expected the columns {', '.join(columns)}")
+    return shown, reader, header
+
+
+def read_ratings_csv(path: str | os.PathLike) -> list[RatingRow]:
+    """The rows of a ratings CSV, every cell checked.
+
+    The header must hold exactly :data:`CSV_COLUMNS`, in any order; unknown
+    and missing columns are refused, naming them.  Cells may be empty (a
+    pair not rated yet) except ``clip`` and ``ranks``.  Ratings
+    are read by :func:`parse_rating`.  Any bad cell raises a
+    :class:`MotionTensorError` naming ``file:line``, the column and what was
+    expected; nothing is returned then.
+    """
+    shown, reader, header = _csv_reader(path, CSV_COLUMNS)
     rows = []
     try:
         for cells in reader:
@@ -577,17 +600,86 @@ def read_ratings_csv(path: str | os.PathLike) -> list[RatingRow]:
     return rows
 
 
-def import_ratings(session: RatingSession,
-                   ratings: str | os.PathLike | Iterable[RatingRow]) -> RatingSession:
-    """A copy of ``session`` with the ratings and watching times of a CSV (a path) or of rows.
+@dataclass
+class SheetRow:
+    """One filled row of the rater's sheet: the pair's number (1-based, showing order) and the answers."""
 
-    Rows are matched to the session's pairs by clip and ranks (in any mode
-    order).  Every row is checked before anything is taken: a row for a pair
-    the session lacks, a pair given twice, an original side or rater that
-    contradicts the session raises, naming the row's line.  Empty cells
-    leave the entry as it was.
+    pair: int
+    rating: str | None
+    seconds_watched: float | None
+    where: str = field(default="", compare=False)
+
+
+def key_path(folder: str | os.PathLike) -> Path:
+    """The key file of the rater's ``folder``: beside it, ``<folder>.key.json``, not in it."""
+    folder = Path(os.path.abspath(os.fspath(folder)))
+    return folder.with_name(folder.name + KEY_SUFFIX)
+
+
+def write_rating_sheet(path: str | os.PathLike, session: RatingSession) -> None:
+    """Write the rater's blank sheet: one row per pair number, empty rating columns (:data:`SHEET_COLUMNS`).
+
+    Nothing in it tells a pair's clip, ranks or original side; :func:`import_ratings`
+    joins the filled sheet with the session (the key) by pair number.
     """
-    rows = read_ratings_csv(ratings) if isinstance(ratings, (str, os.PathLike)) else list(ratings)
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(SHEET_COLUMNS)
+    writer.writerows([number, "", ""] for number in range(1, len(session.entries) + 1))
+    with atomic_write(path, "w", newline="") as file:
+        file.write(text.getvalue())
+
+
+def read_rating_sheet(path: str | os.PathLike) -> list[SheetRow]:
+    """The rows of a filled rating sheet, every cell checked (see :func:`read_ratings_csv`).
+
+    Pair numbers are whole numbers from 1; a rating is read by
+    :func:`parse_rating`; empty cells are ``None``.
+    """
+    shown, reader, header = _csv_reader(path, SHEET_COLUMNS)
+    rows = []
+    try:
+        for cells in reader:
+            where = f"{shown}:{reader.line_num}"
+            if not any(cell.strip() for cell in cells):
+                continue
+            if len(cells) != len(header):
+                raise MotionTensorError(f"{where}: {len(cells)} cells, expected {len(header)} "
+                                        f"({', '.join(header)})")
+            value = {name: cell.strip() for name, cell in zip(header, cells)}
+            if not value["pair"].isdigit() or int(value["pair"]) < 1:
+                raise MotionTensorError(f"{where}: pair must be a pair number 1, 2, ..., got "
+                                        f"{_shown(value['pair'], 20)}")
+            try:
+                rating = parse_rating(value["rating"]) if value["rating"] else None
+            except MotionTensorError as err:
+                raise MotionTensorError(f"{where}: {err}") from None
+            rows.append(SheetRow(int(value["pair"]), rating,
+                                 _number(value["seconds_watched"], where, "seconds_watched"), where))
+    except csv.Error as err:
+        raise MotionTensorError(f"{shown}:{reader.line_num}: not valid CSV ({err})") from None
+    return rows
+
+
+def _sheet_updates(session: RatingSession, rows: Sequence[SheetRow]) -> dict[int, SheetRow]:
+    """Entry index -> its sheet row, every row checked against the session."""
+    updates: dict[int, SheetRow] = {}
+    n_pairs = len(session.entries)
+    for row in rows:
+        where = row.where or f"row for pair {row.pair}"
+        if not 1 <= row.pair <= n_pairs:
+            raise MotionTensorError(f"{where}: pair {row.pair} is not in the session, which has pairs 1 to "
+                                    f"{n_pairs}: is this the sheet of another session?")
+        k = row.pair - 1
+        if k in updates:
+            raise MotionTensorError(f"{where}: pair {row.pair} is rated again (first at "
+                                    f"{updates[k].where or 'an earlier row'})")
+        updates[k] = row
+    return updates
+
+
+def _csv_updates(session: RatingSession, rows: Sequence[RatingRow]) -> dict[int, RatingRow]:
+    """Entry index -> its ratings-CSV row, matched by clip and ranks, every row checked."""
     index = {_pair_key(e.clip, e.ranks): k for k, e in enumerate(session.entries)}
     updates: dict[int, RatingRow] = {}
     for row in rows:
@@ -608,6 +700,31 @@ def import_ratings(session: RatingSession,
             raise MotionTensorError(f"{where}: rater {_shown(row.rater, 20)} is not the session's rater "
                                     f"{_shown(session.rater, 20)}")
         updates[k] = row
+    return updates
+
+
+def import_ratings(session: RatingSession,
+                   ratings: str | os.PathLike | Iterable[RatingRow | SheetRow]) -> RatingSession:
+    """A copy of ``session`` with the ratings and watching times of a filled sheet or a ratings CSV.
+
+    ``ratings`` is a path (a rater's sheet when its header has ``pair``, else
+    a ratings CSV) or rows of either kind.  Sheet rows are joined with the
+    session by pair number (the session is the key: it knows each pair's
+    clip, ranks and side); ratings-CSV rows by clip and ranks (in any mode
+    order).  Every row is checked before anything is taken: a pair the
+    session lacks, a pair given twice, an original side or rater that
+    contradicts the session raises, naming the row's line.  Empty cells
+    leave the entry as it was.
+    """
+    if isinstance(ratings, (str, os.PathLike)):
+        _, _, header = _csv_header(ratings)
+        rows = read_rating_sheet(ratings) if "pair" in header else read_ratings_csv(ratings)
+    else:
+        rows = list(ratings)
+    sheet = [row for row in rows if isinstance(row, SheetRow)]
+    if sheet and len(sheet) < len(rows):
+        raise MotionTensorError("import_ratings takes the rows of a sheet or of a ratings CSV, not both")
+    updates = _sheet_updates(session, sheet) if sheet else _csv_updates(session, rows)
     entries = []
     for k, entry in enumerate(session.entries):
         row = updates.get(k)

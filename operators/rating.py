@@ -4,8 +4,9 @@ A session (the core's :class:`~motion_tensor.ratings.RatingSession`) lives in th
 (``scene.motion_tensor.rating_session``), so it survives saving and reopening; ``rating_index``
 is the pair shown, by :func:`.compare.show_comparison`, as "A" and "B" with the original's side
 hidden.  The rater grades it on the paper's scale or says "cannot tell"; the seconds watched add
-up.  Headless, Render Rating Session writes one video per pair with ``session.json`` and a blank
-sheet, and Import Ratings reads the filled sheet back.
+up.  Rated outside Blender, Render Rating Session gives the rater a folder of one video per pair and
+a sheet of pair numbers only; the key (each pair's clip, ranks and original side) stays in the .blend
+and in ``<folder>.key.json`` beside the folder, and Import Ratings joins the filled sheet with it.
 """
 
 from __future__ import annotations
@@ -151,14 +152,15 @@ class MOTION_TENSOR_OT_rate_pair(bpy.types.Operator):
 
 
 class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
-    """Render the session for rating outside Blender: one video per pair (pair_01.mp4, ...),
-    session.json and a blank sheet.csv to fill in and import"""
+    """Render the session for rating outside Blender: a folder for the rater with one video per pair
+    (pair_01.mp4, ...) and a sheet of pair numbers to fill in; the key to the pairs goes beside the
+    folder (<folder>.key.json), not in it"""
 
     bl_idname = "motion_tensor.render_rating_session"
     bl_label = "Render Rating Session"
     bl_options = {'REGISTER', 'UNDO'}  # it shows each pair in turn, the compare armatures change
 
-    directory: StringProperty(name="Folder", subtype='DIR_PATH', description="Folder to write into")
+    directory: StringProperty(name="Folder", subtype='DIR_PATH', description="The rater's folder to write into")
     resolution: IntProperty(name="Height", default=360, min=64, max=2160, description="Video height, pixels")
     match_scene_timing: BoolProperty(**MATCH_SCENE_TIMING)
 
@@ -167,7 +169,7 @@ class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
         return {'RUNNING_MODAL'}
 
     def execute(self, context):
-        from ..motion_tensor.ratings import session_rows, write_ratings_csv
+        from ..motion_tensor.ratings import key_path, write_rating_sheet
         scene, window_manager = context.scene, context.window_manager
         started = time.perf_counter()
         with SceneChange(self, context, "Cannot render the rating session") as change:
@@ -175,6 +177,7 @@ class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
             if not self.directory.strip():
                 raise ValueError("no folder given: set the folder")
             folder = os.path.abspath(bpy.path.abspath(self.directory))
+            key = key_path(folder)
             os.makedirs(folder, exist_ok=True)
             scratch = tempfile.mkdtemp(prefix=".motion-tensor-session-", dir=folder)
             window_manager.progress_begin(0, len(session.entries))
@@ -185,21 +188,21 @@ class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
                                        blind=session.blind)
                     run(None)
                     window_manager.progress_update(k + 1)
-                session.save(os.path.join(scratch, "session.json"))
-                write_ratings_csv(os.path.join(scratch, "sheet.csv"), session_rows(session, sheet=True))
+                write_rating_sheet(os.path.join(scratch, "sheet.csv"), session)
+                session.save(key)  # first: without its key a rendered sheet could not be imported
                 for name in sorted(n for n in os.listdir(scratch) if not n.startswith(".")):
                     os.replace(os.path.join(scratch, name), os.path.join(folder, name))
             finally:
                 window_manager.progress_end()
                 shutil.rmtree(scratch, ignore_errors=True)
             show_pair(self, context, session, shown)
-            self.report({'INFO'}, f"Wrote {len(session.entries)} videos, session.json and sheet.csv to {folder} "
-                                  f"in {time.perf_counter() - started:.1f} s")
+            self.report({'INFO'}, f"Wrote {len(session.entries)} videos and sheet.csv for the rater to {folder}, "
+                                  f"the key to {key} in {time.perf_counter() - started:.1f} s")
         return change.result
 
 
 class MOTION_TENSOR_OT_import_ratings(bpy.types.Operator, ImportHelper):
-    """Take the ratings of a filled sheet (the ratings CSV) into the scene's rating session"""
+    """Take the ratings of a filled sheet (or a ratings CSV) into the rating session, joined with its key"""
 
     bl_idname = "motion_tensor.import_ratings"
     bl_label = "Import Ratings"
@@ -207,12 +210,27 @@ class MOTION_TENSOR_OT_import_ratings(bpy.types.Operator, ImportHelper):
 
     filename_ext = ".csv"
     filter_glob: StringProperty(default="*.csv", options={'HIDDEN'})
+    key: StringProperty(name="Key", subtype='FILE_PATH',
+                        description="The session's key file (<folder>.key.json, written by Render Rating "
+                                    "Session); empty: the scene's rating session, else the key beside the "
+                                    "sheet's folder")
 
     def execute(self, context):
-        from ..motion_tensor.ratings import import_ratings
+        from ..motion_tensor.ratings import import_ratings, key_path, load_session
         scene = context.scene
         with SceneChange(self, context, "Cannot import the ratings") as change:
-            session = import_ratings(scene_session(scene), os.path.abspath(bpy.path.abspath(self.filepath)))
+            sheet = os.path.abspath(bpy.path.abspath(self.filepath))
+            beside = key_path(os.path.dirname(sheet))
+            if self.key.strip():
+                session = load_session(os.path.abspath(bpy.path.abspath(self.key)))
+            elif scene.motion_tensor.rating_session:
+                session = scene_session(scene)
+            elif beside.is_file():
+                session = load_session(beside)
+            else:
+                raise LookupError(f"no rating session to join the sheet with: start one, or give the key "
+                                  f"file Render Rating Session wrote ({beside.name} beside the rater's folder)")
+            session = import_ratings(session, sheet)
             store_session(scene, session)
             self.report({'INFO'}, f"{session.n_rated} of {len(session.entries)} pairs rated")
         return change.result

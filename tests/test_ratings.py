@@ -13,6 +13,7 @@ from motion_tensor.ratings import (
     CANNOT_TELL, CSV_COLUMNS, RATING_SCALE, RatingRow, analyse_ratings, grade_of, import_ratings,
     load_session, model_clips, parse_rank_setting, parse_rank_settings, parse_rating, rating_session,
     read_ratings_csv, session_rows, visibility_threshold, write_ratings_analysis, write_ratings_csv,
+    SHEET_COLUMNS, SheetRow, key_path, read_rating_sheet, write_rating_sheet,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -247,24 +248,41 @@ def test_session_rows_carry_memory_and_the_papers_e_mot(model):
     assert exact < 1e-6 * min(r.e_mot for r in rows if r.ranks != full)
 
 
-def test_a_filled_blind_sheet_goes_back_into_the_session(tmp_path):
+def test_the_raters_sheet_gives_nothing_away_and_goes_back_into_the_session(tmp_path):
+    session = rating_session(CLIPS, SETTINGS, seed=3, rater="ann")
+    sheet = tmp_path / "session" / "sheet.csv"
+    sheet.parent.mkdir()
+    write_rating_sheet(sheet, session)
+    lines = sheet.read_text(encoding="utf-8").splitlines()
+    assert lines == [",".join(SHEET_COLUMNS)] + [f"{k},," for k in range(1, 13)]
+    text = sheet.read_text(encoding="utf-8")
+    assert not any(word in text for word in CLIPS + ["frame", "dof", "actor", "A", "B", "ann"])
+    assert key_path(sheet.parent) == tmp_path / "session.key.json"
+    assert key_path(str(sheet.parent) + "/") == tmp_path / "session.key.json"
+    # the rater fills in the grade and the seconds watched of every pair, in any row order
+    filled = [lines[0]] + [f"{k},{k % 6 + 1},{k}.5" for k in range(12, 0, -1)]
+    sheet.write_text("\n".join(filled) + "\n", encoding="utf-8")
+    assert read_rating_sheet(sheet)[0] == SheetRow(12, RATING_SCALE[0][0], 12.5)
+    rated = import_ratings(session, sheet)
+    assert [grade_of(e.rating) for e in rated.entries] == [k % 6 + 1 for k in range(1, 13)]
+    assert [e.seconds_watched for e in rated.entries] == [k + 0.5 for k in range(1, 13)]
+    assert _plan(rated) == _plan(session) and session.n_rated == 0 and rated.n_rated == 12
+
+
+@pytest.mark.parametrize("row, message", [
+    ("13,2,1", r"sheet.csv:3: pair 13 is not in the session, which has pairs 1 to 12"),
+    ("1,3,1", r"sheet.csv:3: pair 1 is rated again \(first at .*sheet.csv:2\)"),
+    ("first,3,1", r"sheet.csv:3: pair must be a pair number 1, 2, ..., got 'first'"),
+    ("2,great,1", r"sheet.csv:3: rating 'great': expected a grade 1 to 6"),
+    ("2,3", r"sheet.csv:3: 2 cells, expected 3"),
+])
+def test_a_bad_sheet_is_refused_naming_the_line_and_nothing_is_taken(tmp_path, row, message):
     session = rating_session(CLIPS, SETTINGS, seed=3, rater="ann")
     sheet = tmp_path / "sheet.csv"
-    write_ratings_csv(sheet, session_rows(session, sheet=True))
-    blank = read_ratings_csv(sheet)
-    assert {(r.original_side, r.e_mot, r.memory_percent, r.rating) for r in blank} == \
-        {(None, None, None, None)}
-    lines = sheet.read_text(encoding="utf-8").splitlines()
-    # the rater fills in the grade and the seconds watched of every row
-    filled = [lines[0]] + [line[:-len(",,,,,")] + f",,,,{k % 6 + 1},{k}.5"
-                           for k, line in enumerate(lines[1:])]
-    sheet.write_text("\n".join(filled) + "\n", encoding="utf-8")
-    rated = import_ratings(session, sheet)
-    assert [grade_of(e.rating) for e in rated.entries] == [k % 6 + 1 for k in range(12)]
-    assert [e.seconds_watched for e in rated.entries] == [k + 0.5 for k in range(12)]
-    assert _plan(rated) == _plan(session) and session.n_rated == 0 and rated.n_rated == 12
-    seen = rating_session(CLIPS, SETTINGS, blind=False, seed=3)
-    assert [r.original_side for r in session_rows(seen, sheet=True)] == ["A"] * 12
+    sheet.write_text(f"pair,rating,seconds_watched\n1,1,2\n{row}\n", encoding="utf-8")
+    with pytest.raises(MotionTensorError, match=message):
+        import_ratings(session, sheet)
+    assert session.n_rated == 0
 
 
 def test_importing_refuses_rows_that_contradict_the_session_and_changes_nothing(tmp_path):

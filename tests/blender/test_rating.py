@@ -112,7 +112,30 @@ def test_a_sheet_with_unknown_columns_is_refused_and_the_session_kept(session, t
     sheet.write_text("rater,clip,ranks,memory_percent,e_mot,original_side,rating,seconds_watched,mood\n")
     with pytest.raises(RuntimeError, match=r"Cannot import the ratings: .*sheet.csv:1: unknown column 'mood'"):
         bpy.ops.motion_tensor.import_ratings(filepath=str(sheet))
+    sheet.write_text("pair,rating,seconds_watched\n1,2,3\n7,1,1\n")
+    with pytest.raises(RuntimeError, match=r"Cannot import the ratings: .*sheet.csv:3: pair 7 is not in the "
+                                           r"session, which has pairs 1 to 6"):
+        bpy.ops.motion_tensor.import_ratings(filepath=str(sheet))
     assert session.motion_tensor.rating_session == before
+
+
+def test_a_sheet_is_joined_with_the_key_beside_its_folder_in_a_file_without_the_session(session, tmp_path):
+    from motion_tensor.ratings import key_path
+    planned = _session(session)
+    folder = tmp_path / "for ann"
+    folder.mkdir()
+    key_path(folder).write_text(json.dumps(planned), encoding="utf-8")
+    (folder / "sheet.csv").write_text("pair,rating,seconds_watched\n2,poor,4.5\n1,excellent,\n")
+    session.motion_tensor.rating_session = ""
+    with pytest.raises(RuntimeError, match=r"Cannot import the ratings: no rating session to join the sheet with.*"
+                                           r"give the key"):
+        bpy.ops.motion_tensor.import_ratings(filepath=str(tmp_path / "sheet.csv"))
+    assert not session.motion_tensor.rating_session
+    assert bpy.ops.motion_tensor.import_ratings(filepath=str(folder / "sheet.csv")) == {'FINISHED'}
+    entries = _session(session)["entries"]
+    assert [(e["clip"], e["original_side"], e["rating"]) for e in entries[:3]] == \
+        [(p["clip"], p["original_side"], rating) for p, rating in zip(planned["entries"], ("EXCELLENT", "POOR", None))]
+    assert entries[1]["seconds_watched"] == 4.5
 
 
 def test_rendering_a_session_to_an_unwritable_folder_writes_nothing(session, tmp_path):
@@ -143,13 +166,17 @@ def test_the_readme_rating_script_renders_rates_exports_and_analyses_a_blind_ses
     out = tmp_path / "out"
     monkeypatch.setattr("sys.argv", ["blender", "--background", "--python", "rating_session.py", "--", str(out)])
     runpy.run_path(str(EXAMPLES / "rating_session.py"), run_name="__main__")
-    session = json.loads((out / "session" / "session.json").read_text())
+    # the rater's folder: the videos and a sheet of pair numbers, nothing that tells a pair's clip, ranks or side
+    assert sorted(p.name for p in (out / "session").iterdir()) == [f"pair_{k:02d}.mp4" for k in range(1, 7)] \
+        + ["sheet.csv"]
+    with open(out / "session" / "sheet.csv", newline="", encoding="utf-8") as f:
+        sheet = list(csv.reader(f))
+    assert sheet == [["pair", "rating", "seconds_watched"]] + [[str(k), "", ""] for k in range(1, 7)]
+    session = json.loads((out / "session.key.json").read_text())  # the key, beside the folder
+    assert session == _session(bpy.context.scene) | {"entries": session["entries"]}
     entries = session["entries"]
     assert len(entries) == 6 and session["blind"] and len({e["clip"] for e in entries}) == 2
     assert sorted(e["original_side"] for e in entries) == ["A", "A", "A", "B", "B", "B"]
-    with open(out / "session" / "sheet.csv", newline="", encoding="utf-8") as f:
-        sheet = list(csv.DictReader(f))
-    assert [r["original_side"] for r in sheet] == [""] * 6 and [r["rating"] for r in sheet] == [""] * 6
     n_frames = bpy.context.scene.frame_end - bpy.context.scene.frame_start + 1
     videos = sorted((out / "session").glob("pair_*.mp4"))
     assert [v.name for v in videos] == [f"pair_{k:02d}.mp4" for k in range(1, 7)]
