@@ -23,6 +23,14 @@ ratings CSV [CSV ...] --out DIR [--seen-from-grade N]
     difference) and DIR/ratings.png (needs matplotlib), from ratings CSVs
     (one per rater, or one for all).  See :mod:`motion_tensor.ratings`.
 
+quality --data DIR [--model A+B ...] [--repetitions N] [--ranks frame=12,dof=16]
+    What an animator sees (:func:`motion_tensor.motion_quality`), one table
+    per model (style A+B x actor x repetition, missing cells imputed): the
+    source clips at 30 Hz unwarped, the warped cells, 50/50 actor and style
+    blends, each style alone, the default weights and truncated
+    reconstructions; each entry the median and the worst over the group.
+    Without ``--model``, the classes with the most clips, in pairs.
+
 Each command is a function taking the parsed arguments and returning an exit
 status; a new command adds a sub-parser in :func:`build_parser`.
 """
@@ -221,6 +229,139 @@ def command_ratings(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Rows of a quality table, in order (see :func:`quality_groups`).
+QUALITY_GROUPS = ("source clips, 30 Hz", "warped cells", "actor 50/50 blends", "style 50/50 blends",
+                  "each style alone", "default weights", "truncated reconstructions")
+#: Fields of :class:`~motion_tensor.quality.MotionQuality` where lower is worse.
+_WORST_IS_LOWEST = ("min_toe_height", "min_hinge_flexion")
+
+
+def model_classes(motions: list[Motion], models: list[str] | None, count: int = 2) -> list[list[str]]:
+    """The classes of each quality model: ``"A+B"`` specs as given, else the ``2 * count``
+    classes with the most clips, paired in that order."""
+    if models:
+        return [spec.split("+") for spec in models]
+    clips: dict[str, int] = {}
+    for motion in motions:
+        if "style" in motion.labels:
+            clips[motion.labels["style"]] = clips.get(motion.labels["style"], 0) + 1
+    ranked = sorted(clips, key=lambda c: (-clips[c], c))[:2 * count]
+    return [ranked[k:k + 2] for k in range(0, len(ranked), 2)]
+
+
+def model_clips(motions: list[Motion], classes: list[str], repetitions: int) -> list[Motion]:
+    """The clips of ``classes``, the first ``repetitions`` takes of each actor."""
+    chosen = [m for m in motions if m.labels.get("style") in classes
+              and int(m.labels.get("repetition", 1)) <= repetitions]
+    missing = [c for c in classes if not any(m.labels["style"] == c for m in chosen)]
+    if missing:
+        known = sorted({str(m.labels.get("style")) for m in motions})
+        raise MotionTensorError(f"quality: no clips of class {', '.join(missing)} (classes found: "
+                                f"{', '.join(known) or 'none'})")
+    return chosen
+
+
+def quality_motions(clips: list[Motion], tensor, model, truncation: dict[str, int]
+                    ) -> dict[str, list[Motion]]:
+    """Per row of :data:`QUALITY_GROUPS`, the motions measured for a model of ``clips``."""
+    from itertools import combinations
+
+    from .preprocess import resample
+    labels = tensor.labels
+    cells = [cell for cell in tensor.cells() if tensor.observed[cell]]
+    truncated = model.truncate({mode: min(rank, model.ranks[mode])
+                                for mode, rank in truncation.items() if mode in model.ranks})
+    actors, styles = labels.get("actor", []), labels.get("style", [])
+    return {
+        QUALITY_GROUPS[0]: [m if abs(m.fps - 30.0) < 1e-9 else resample(m, fps=30.0) for m in clips],
+        QUALITY_GROUPS[1]: [tensor.motion(cell) for cell in cells],
+        QUALITY_GROUPS[2]: [model.synthesize({"actor": {a: 0.5, b: 0.5}})
+                            for a, b in combinations(actors, 2)],
+        QUALITY_GROUPS[3]: [model.synthesize({"style": {a: 0.5, b: 0.5}})
+                            for a, b in combinations(styles, 2)],
+        QUALITY_GROUPS[4]: [model.synthesize({"style": {a: 1.0}}) for a in styles],
+        QUALITY_GROUPS[5]: [model.synthesize()],
+        QUALITY_GROUPS[6]: [truncated.reconstruct(cell) for cell in cells],
+    }
+
+
+def quality_summary(qualities: list) -> dict[str, tuple[float | None, float | None]]:
+    """Per :class:`~motion_tensor.quality.MotionQuality` field, the median and the worst
+    over ``qualities`` (None where no motion has the field)."""
+    from dataclasses import fields
+
+    from .quality import MotionQuality
+    summary = {}
+    for field in fields(MotionQuality):
+        values = [getattr(q, field.name) for q in qualities if getattr(q, field.name) is not None]
+        worst = min if field.name in _WORST_IS_LOWEST else max
+        summary[field.name] = ((float(np.median(values)), float(worst(values))) if values
+                               else (None, None))
+    return summary
+
+
+def quality_table(groups: dict[str, list]) -> list[str]:
+    """Lines of a table: per group of qualities, ``median (worst)`` of every field."""
+    from .quality import QUALITY_COLUMNS, MotionQuality
+    header = ("motions", "n") + QUALITY_COLUMNS
+    rows = []
+    for name, qualities in groups.items():
+        summary = quality_summary(qualities)
+        cells = []
+        for field, (median, worst) in summary.items():
+            text = MotionQuality(**{f: median for f in summary}).formatted()[field]
+            if worst is not None and len(qualities) > 1:
+                text += f" ({MotionQuality(**{f: worst for f in summary}).formatted()[field]})"
+            cells.append(text)
+        rows.append((name, str(len(qualities)), *cells))
+    widths = [max(len(r[k]) for r in [header] + rows) for k in range(len(header))]
+    return ["  ".join(c.ljust(w) if k == 0 else c.rjust(w) for k, (c, w) in enumerate(zip(r, widths)))
+            for r in [header, tuple("-" * w for w in widths)] + rows]
+
+
+def _parse_ranks(text: str) -> dict[str, int]:
+    try:
+        return {mode.strip(): int(rank) for mode, rank in
+                (item.split("=") for item in text.split(",") if item.strip())}
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ranks must read mode=rank,mode=rank, got {text!r}") from None
+
+
+def command_quality(args: argparse.Namespace) -> int:
+    from .quality import motion_quality
+    from .tensor import build_tensor
+    from .tensor.model import MotionModel
+
+    data = Path(args.data)
+    if not data.is_dir():
+        print(f"error: {data} is not a folder", file=sys.stderr)
+        return 2
+    motions = load_many(data, on_error=lambda path, error: print(f"unreadable: {error}",
+                                                                 file=sys.stderr))
+    try:
+        for classes in model_classes(motions, args.model):
+            clips = model_clips(motions, classes, args.repetitions)
+            started = time.perf_counter()
+            tensor = build_tensor(clips, fill="impute")
+            model = MotionModel(tensor)
+            built = time.perf_counter() - started
+            groups = quality_motions(clips, tensor, model, args.ranks)
+            print(f"\n{' + '.join(classes)}: {len(clips)} clips, grid "
+                  f"{' x '.join(f'{m} {n}' for m, n in zip(tensor.natural_modes, tensor.grid_shape))}, "
+                  f"built in {built:.1f} s; truncation "
+                  f"{', '.join(f'{m} {r}' for m, r in args.ranks.items())}; median (worst)\n")
+            for line in quality_table({name: [motion_quality(m) for m in group]
+                                       for name, group in groups.items()}):
+                print(line)
+    except MotionTensorError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print("\npop deg/frame at 30 Hz; jerk m/s^3; toe heights m above y = 0 (the file's floor); "
+          "toe speed m/s while < 3 cm; skate: share of frames a foot in contact (< 5 cm) moves "
+          "> 0.5 m/s; hinge degrees (flexion < 0: hyperextended)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m motion_tensor",
                                      description="Multilinear motion models from mocap clips.")
@@ -247,6 +388,20 @@ def build_parser() -> argparse.ArgumentParser:
                          help="the best grade that counts as 'difference seen' (default 3, 'good: "
                               "small differences')")
     ratings.set_defaults(run=command_ratings)
+    quality = commands.add_parser("quality", help="what an animator sees in models' clips, cells "
+                                                  "and blends")
+    quality.add_argument("--data", default=os.environ.get("MOTION_TENSOR_DATA", "../shared/mocap"),
+                         help="folder of .amc/.asf/.bvh files (default: $MOTION_TENSOR_DATA, "
+                              "else ../shared/mocap)")
+    quality.add_argument("--model", action="append", metavar="A+B",
+                         help="the classes of one model, e.g. hopBothLegs1hops+throwBasketball "
+                              "(repeatable; default: the four classes with most clips, in pairs)")
+    quality.add_argument("--repetitions", type=int, default=3, metavar="N",
+                         help="takes per actor and class (default 3)")
+    quality.add_argument("--ranks", type=_parse_ranks, default={"frame": 12, "dof": 16},
+                         metavar="MODE=R,...", help="truncation of the reconstructions "
+                                                    "(default frame=12,dof=16)")
+    quality.set_defaults(run=command_quality)
     return parser
 
 

@@ -193,3 +193,15 @@ def test_a_blend_that_spins_a_joint_pops(mocap_dir):
     half_turn = np.array([np.cos(np.radians(85)), 0.0, np.sin(np.radians(85)), 0.0])
     spun.rotations[20:, j] = quat_multiply(clip.rotations[20:, j], half_turn)
     assert mt.motion_quality(spun.copy()).max_pop > max(base, 160.0)
+
+
+def test_quality_command_prints_one_table_per_model(mocap_dir, capsys):
+    from motion_tensor.__main__ import QUALITY_GROUPS, main
+    assert main(["quality", "--data", str(mocap_dir / "hdm05"), "--model",
+                 "hopBothLegs1hops+throwBasketball", "--repetitions", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "hopBothLegs1hops + throwBasketball: 10 clips" in out
+    for group in QUALITY_GROUPS:
+        assert sum(line.startswith(group) for line in out.splitlines()) == 1
+    assert main(["quality", "--data", str(mocap_dir / "hdm05"), "--model", "cartwheel+squat1Reps"]) == 2
+    assert "no clips of class cartwheel" in capsys.readouterr().err
