@@ -19,6 +19,8 @@ few seconds for a clip, so Retarget is pressed again after the sliders moved.
 
 from __future__ import annotations
 
+import re
+
 import bpy
 from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
@@ -87,16 +89,57 @@ def _target_name(operator, context) -> str:
     return chosen.name if chosen is not None else ""
 
 
-def _push_to_nla(target, action, previous) -> None:
-    from . import bridge
-    animation = target.animation_data
+#: Blender keeps a name to 63 bytes (its 64-byte buffers end in a terminator) and cuts what is longer.
+NAME_BYTES = 63
+
+
+def shortened_name(text: str, limit: int = NAME_BYTES) -> str:
+    """``text`` within ``limit`` bytes of UTF-8: whole if it fits, else cut after a word with "…"
+    (spaces, underscores, hyphens and dots end words), not mid-word as Blender would."""
+    if len(text.encode()) <= limit:
+        return text
+    room = text.encode()[:limit - len("…".encode())].decode(errors="ignore")
+    # where a word ends: before a separator, up to the one just past the room
+    ends = [match.start() for match in re.finditer(r"[\s_.-]", text[:len(room) + 1]) if match.start() > 0]
+    cut = room[:ends[-1]] if ends and ends[-1] >= len(room) // 2 else room  # a long word: cut inside it
+    return cut.rstrip(" _.-") + "…"
+
+
+def _add_strip(animation, action, slot, name: str):
+    """A new top NLA track named ``name`` playing ``action`` through ``slot`` (4.4+; None: legacy)."""
     track = animation.nla_tracks.new()
-    track.name = action.name
-    strip = track.strips.new(action.name, int(action.frame_range[0]), action)
-    _, slot = bridge.action_channels(action)
+    track.name = shortened_name(name)
+    strip = track.strips.new(track.name, int(action.frame_range[0]), action)
     if slot is not None:
         strip.action_slot = slot
-    animation.action = previous
+    return track
+
+
+def _push_to_nla(target, action, name: str, previous, previous_slot) -> str:
+    """Make ``action`` the strip that plays on ``target``: the user's ``previous`` Action (with the slot
+    it played through) goes into a track of its own below it, and no active Action overrides the
+    strips.  Returns a clause for the report."""
+    from . import bridge
+    animation = target.animation_data
+    below = ""
+    if previous is not None and previous != action:
+        kept = _add_strip(animation, previous, previous_slot, previous.name)
+        below = f", above {previous.name!r} in track {kept.name!r}"
+    track = _add_strip(animation, action, bridge.action_channels(action)[1], name)
+    animation.action = None
+    return f"; pushed to NLA track {track.name!r}{below}"
+
+
+def playing_action(obj):
+    """The Action ``obj`` shows: the active one, else the top NLA track's (after Push to NLA)."""
+    animation = obj.animation_data
+    if animation is None:
+        return None
+    if animation.action is not None:
+        return animation.action
+    strips = [strip for track in animation.nla_tracks if not track.mute for strip in track.strips
+              if strip.action is not None]
+    return strips[-1].action if strips else None
 
 
 class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
@@ -133,15 +176,16 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
             contacts = synthesis_contacts(scene, motion, shown) if _is_synthesis(scene, source) else None
             result, before, after = retargeted(motion, skeleton, pairs, contacts, self.fix_feet)
             previous = target.animation_data.action if target.animation_data else None
+            previous_slot = getattr(target.animation_data, "action_slot", None) if previous is not None else None
+            name = shortened_name(f"{motion.name} -> {target.name}")
             window_manager = context.window_manager
             window_manager.progress_begin(0, 1)
             try:
-                action, keyed = write_keys(context.view_layer, target, result, pairs,
-                                           f"{motion.name} -> {target.name}", progress=window_manager.progress_update)
+                action, keyed = write_keys(context.view_layer, target, result, pairs, name,
+                                           progress=window_manager.progress_update)
             finally:
                 window_manager.progress_end()
-            if self.use_nla:
-                _push_to_nla(target, action, previous)
+            pushed = _push_to_nla(target, action, name, previous, previous_slot) if self.use_nla else ""
             if how is not None:
                 store_map(scene, source, target, pairs, how)
             settings = scene.motion_tensor.retarget
@@ -151,7 +195,7 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
                 if rigify.is_generated_rig(target) and _is_synthesis(scene, source) else ""
             self.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
                                   f" ({len(pairs)} bones mapped, {keyed}; foot skate {before:.3f} -> {after:.3f} m/s"
-                                  f"{live})")
+                                  f"{live}{pushed})")
         return change.result
 
 
@@ -254,7 +298,7 @@ class MOTION_TENSOR_OT_export_retarget_bvh(bpy.types.Operator, ExportHelper):
                 raise ValueError(f"{target.name!r} is a generated Rigify rig, keyed on its controls, not the "
                                  "bones a BVH holds: export it as FBX, which bakes its deform bones")
             path = output_path(self.filepath, self.filename_ext)
-            motion = bridge.rig_motion_from_action(target, rig_skeleton(target))
+            motion = bridge.rig_motion_from_action(target, rig_skeleton(target), action=playing_action(target))
             # BVH is Y-up: the same rig in those axes, the motion carried over by the core's retarget
             y_up = bridge.y_up_skeleton(motion.skeleton)
             motion = retarget(motion, y_up, {name: name for name in y_up.names})

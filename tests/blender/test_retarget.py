@@ -87,14 +87,55 @@ def test_fixed_feet_skate_less_and_the_limbs_still_follow(clip_and_rig):
     assert {pairs[s] for s, _ in LIMBS} == {t for _, t in LIMBS}
 
 
-def test_push_to_nla_adds_a_strip_and_keeps_the_active_action(clip_and_rig):
+def _users_own_action(rig):
+    """An Action of the user's on the rig (keyed from the pose, so 4.4+ gives it its slot): the thighs lifted."""
+    for side in "LR":
+        bone = rig.pose.bones[f"thigh.{side}"]
+        bone.rotation_mode = 'QUATERNION'
+        bone.rotation_quaternion = (0.7071, 0.7071, 0.0, 0.0)
+        bone.keyframe_insert("rotation_quaternion", frame=1)
+    action = rig.animation_data.action
+    action.name = "My own pose"
+    return action, getattr(rig.animation_data, "action_slot", None)
+
+
+def test_push_to_nla_plays_the_new_strip_and_keeps_the_users_action_in_its_own(clip_and_rig, tmp_path):
     source, rig = clip_and_rig
-    assert bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, fix_feet=False) == {'FINISHED'}
-    first = rig.animation_data.action
-    assert bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, use_nla=True) == {'FINISHED'}
-    assert rig.animation_data.action == first
-    strips = [s for track in rig.animation_data.nla_tracks for s in track.strips]
-    assert len(strips) == 1 and strips[0].action != first and f"-> {rig.name}" in strips[0].action.name
+    rig.name = "The hero of the second act, rigged for the stage"  # the track name would pass 63 bytes
+    mine, my_slot = _users_own_action(rig)
+    assert bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, fix_feet=False,
+                                          use_nla=True) == {'FINISHED'}
+    animation = rig.animation_data
+    assert animation.action is None  # nothing overrides the strips in Replace mode
+    tracks = list(animation.nla_tracks)
+    assert [[s.action for s in t.strips] for t in tracks][0] == [mine] and len(tracks) == 2
+    (kept,), (pushed,) = (list(t.strips) for t in tracks)
+    assert tracks[0].name == kept.name == "My own pose"
+    if bpy.app.version >= (4, 4, 0):
+        assert my_slot is not None and kept.action_slot == my_slot
+        assert pushed.action_slot is not None and pushed.action_slot in list(pushed.action.slots)
+    full = f"{source.animation_data.action.name} -> {rig.name}"
+    assert len(full.encode()) > 63
+    for name in (tracks[1].name, pushed.name):
+        assert name.endswith("…") and len(name.encode()) <= 63 and full.startswith(name[:-1])
+        assert full[len(name) - 1] in " _.-"  # cut where a word ends
+    # what plays is the retargeted motion, not the user's lifted thighs
+    angles = limb_angles(source, rig, frames_of(pushed.action))
+    print(f"after Push to NLA: median {np.median(angles):.3g} deg, p95 {np.percentile(angles, 95):.3g} deg")
+    assert np.median(angles) <= 5.0 and np.percentile(angles, 95) <= 12.0
+    # the retarget exports as it plays
+    assert bpy.ops.motion_tensor.export_retarget_bvh(filepath=str(tmp_path / "pushed.bvh"),
+                                                     target=rig.name) == {'FINISHED'}
+
+
+def test_names_are_shortened_at_a_word(registered):
+    shortened_name = registered.operators.retarget.shortened_name
+    assert shortened_name("walk -> rig") == "walk -> rig"
+    text = "HDM_bd_grabHighR_001_120 retimed to the scene -> The hero of the second act"
+    short = shortened_name(text)
+    assert short == "HDM_bd_grabHighR_001_120 retimed to the scene -> The hero of…"
+    assert len(short.encode()) <= 63
+    assert len(shortened_name("é" * 40).encode()) <= 63  # bytes, not characters
 
 
 def test_a_bone_map_preset_round_trips_and_an_edited_map_is_used(clip_and_rig, tmp_path):
