@@ -35,8 +35,8 @@ from .ratings import (
     write_rating_sheet, write_ratings_analysis, write_ratings_csv,
 )
 
-from .analysis import (Classification, blended_timing, classify, confidence, leave_one_out_errors,
-                       project, retime, source_frames, transfer)
+from .analysis import (Classification, ClassificationChecks, blended_timing, classification_checks, classify,
+                       confidence, leave_one_out_errors, project, retime, source_frames, transfer)
 
 __version__ = "0.1.0"
 
@@ -59,6 +59,7 @@ __all__ = [
     "session_rows", "write_ratings_csv", "read_ratings_csv", "key_path", "write_rating_sheet",
     "read_rating_sheet", "import_ratings", "analyse_ratings",
     "write_ratings_analysis",
-    "project", "classify", "Classification", "transfer", "blended_timing", "retime", "source_frames",
+    "project", "classify", "Classification", "ClassificationChecks", "classification_checks", "transfer",
+    "blended_timing", "retime", "source_frames",
     "confidence", "leave_one_out_errors",
 ]

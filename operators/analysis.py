@@ -3,7 +3,10 @@
 Analyse Clip projects the active clip into the scene's model
 (:func:`motion_tensor.analysis.project` and ``classify``) and stores, per
 natural mode, how much of each label it is (``scene.motion_tensor.analysis``,
-drawn as bars) and the nearest label with its confidence.  Transfer Style
+drawn as bars) and the nearest label with how far to trust it: of the model's
+own takes left out and classified with as close a call, how many came out right
+(:func:`motion_tensor.analysis.classification_checks`, once per model and
+ranks); the repetition is "not in the model", a new clip being a new take.  Transfer Style
 keeps the clip's own projected weights for the modes not replaced and takes
 the sliders' weights for the ones named (style by default), with the clip's
 own timing, as a new Action on the clip's armature keyed at the scene's rate.  Add to Model folds the
@@ -43,6 +46,42 @@ def clip_motion(clip):
     return bridge.motion_from_action(clip.armature, clip.action, name=clip.name)
 
 
+#: (model hash, ranks) -> the model's classification checks, made by the first Analyse Clip.
+_checks: dict[tuple, object] = {}
+
+
+def classification_checks(scene, model):
+    """:func:`motion_tensor.analysis.classification_checks` of the scene's ``model``, cached."""
+    from ..motion_tensor.analysis import classification_checks as computed
+    key = (scene.motion_tensor.model_hash, tuple(sorted(model.ranks.items())))
+    if key not in _checks:
+        if len(_checks) > 32:  # as the working models: ranks change while dragging
+            _checks.clear()
+        _checks[key] = computed(model)
+    return _checks[key]
+
+
+def described_labels(model, found, checks) -> str:
+    """Analyse Clip's line: per mode the nearest label and how often the model's own left-out takes
+    with as close a call were named right; "not in the model" for the repetition."""
+    parts = []
+    for mode in model.tensor.natural_modes:
+        if mode in found.not_in_model:
+            parts.append(f"{mode}: not in the model (a new clip is a new take)")
+            continue
+        label, checked = found[mode], found.checked.get(mode)
+        if len(model.tensor.labels[mode]) == 1:
+            how = f"the model's only {mode}"
+        elif checked is not None:
+            how = f"{checked[0]} of {checked[1]} left-out takes this close were right"
+        elif len(checks.margins.get(mode, ())):
+            how = "a closer call than any left-out take: unchecked"
+        else:
+            how = "unchecked: the model has one take per cell"
+        parts.append(f"{mode} {label} ({how})")
+    return "; ".join(parts)
+
+
 def outside_hull(weights: dict) -> list[str]:
     """Modes whose weights are not a convex combination of their labels (extrapolation)."""
     return [mode for mode, entries in weights.items()
@@ -65,16 +104,15 @@ class MOTION_TENSOR_OT_analyse_clip(NeedsModel, bpy.types.Operator):
             motion = clip_motion(clip)
             sparse = sparse_keys_warning([clip], [motion], model.tensor.fps, "the analysis")
             weights = model.project(motion)
-            nearest = model.classify(motion)
+            checks = classification_checks(scene, model)
+            nearest = model.classify(motion, checks=checks)
             settings.analysis.clear()
             for mode, entries in weights.items():
                 for label, weight in entries.items():
                     item = settings.analysis.add()
                     item.name, item.mode, item.label, item.weight = f"{mode}:{label}", mode, str(label), weight
             settings.analysis_clip = clip.name
-            settings.analysis_labels = ", ".join(
-                f"{mode} {nearest[mode]} ({100 * nearest.confidence[mode]:.0f} %)"
-                for mode in NATURAL_MODES if mode in nearest)
+            settings.analysis_labels = described_labels(model, nearest, checks)
             if sparse:
                 self.report({'WARNING'}, sparse)
             self.report({'INFO'}, f"{clip.name}: {settings.analysis_labels}")

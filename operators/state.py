@@ -228,7 +228,8 @@ class MotionTensorSceneProperties(bpy.types.PropertyGroup):
     analysis: CollectionProperty(type=MotionTensorProjection, name="Projection")
     analysis_clip: StringProperty(name="Analysed Clip", description="The clip Analyse Clip projected")
     analysis_labels: StringProperty(name="Classification",
-                                    description="Nearest entry per mode with its confidence")
+                                    description="Nearest entry per mode, with how often the model's own "
+                                                "left-out takes with as close a call were named right")
 
     # comparison and rating
     compare_clip: StringProperty(name="Compare Clip", description="Clip to compare with its reconstruction")

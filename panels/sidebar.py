@@ -178,7 +178,9 @@ class VIEW3D_PT_motion_tensor_analysis(_MotionTensorPanel, bpy.types.Panel):
         layout.operator("motion_tensor.add_to_model", icon='ADD')
         if not settings.analysis_clip:
             return
-        layout.label(text=f"{settings.analysis_clip}: {settings.analysis_labels}")
+        layout.label(text=f"{settings.analysis_clip}:")
+        for line in settings.analysis_labels.split("; "):  # one mode a line: each says how far to trust it
+            layout.label(text=line)
         for column, item in _mode_columns(layout, settings.analysis):
             row = column.row()
             row.enabled = False   # bars to read, not sliders to drag

@@ -8,8 +8,9 @@ import pytest
 
 from motion_tensor import load_many
 from motion_tensor.preprocess import resample
-from motion_tensor.analysis import (TIMING_STRETCH, blended_timing, classify, leave_one_out_errors, prepare_clip,
-                                    project, projected_weights, retime, source_frames, transfer)
+from motion_tensor.analysis import (TIMING_STRETCH, blended_timing, classification_checks, classify,
+                                    leave_one_out_errors, prepare_clip, project, projected_weights, retime,
+                                    source_frames, transfer)
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.rotations import quat_angle
 from motion_tensor.synthetic import synthetic_motions
@@ -138,6 +139,41 @@ def test_left_out_clips_are_classified(model, left_out):
     actors = sum(r["actor"] == m.labels["actor"] for r, m in zip(results, left_out))
     assert actors >= 0.8 * len(left_out)
     assert all(0.0 <= c <= 1.0 for r in results for c in r.confidence.values())
+
+
+def test_classification_confidence_is_what_left_out_takes_bear_out(model, left_out):
+    """A confidence is the share of the model's own takes, left out and classified with as close a
+    call, that were named right: checked against takes the model never saw, it does not overstate."""
+    checks = classification_checks(model)
+    n_cells = int(model.tensor.observed.sum())
+    assert checks.new_take_mode == "repetition" and sorted(checks.margins) == ["actor", "style"]
+    assert all(len(checks.margins[m]) == len(checks.right[m]) == n_cells for m in checks.margins)
+    results = [model.classify(m, checks=checks) for m in left_out]
+    for mode in ("actor", "style"):
+        shares, right = [], 0
+        for result, clip in zip(results, left_out):
+            assert result.not_in_model == ("repetition",) and "repetition" not in result.checked
+            close = checks.margins[mode] <= result.confidence[mode] + 1e-12
+            expected = (int(checks.right[mode][close].sum()), int(close.sum())) if close.any() else None
+            assert result.checked[mode] == expected
+            if expected is not None:
+                shares.append(expected[0] / expected[1])
+                right += result[mode] == clip.labels[mode]
+        print(f"{mode}: {right} of {len(shares)} left-out takes right, expected {sum(shares):.2f} "
+              f"from the checks")
+        assert shares and sum(shares) <= right   # calibrated: not more confident than the takes bear out
+    # the margin alone (the old "confidence") says 0.11 to 0.86 for actors that were all named right
+    with pytest.raises(MotionTensorError, match="classifying by 'weights'"):
+        classify(model, left_out[0], by="error", checks=checks)
+
+
+def test_one_take_per_cell_checks_nothing(synthetic_model):
+    tensor = synthetic_model.tensor
+    single = MotionModel(build_tensor([tensor.motion(c) for c in tensor.cells() if c[-1] == 0], align=None))
+    checks = classification_checks(single)
+    assert all(len(v) == 0 for v in checks.margins.values())
+    result = single.classify(tensor.motion((1, 0, 1)), checks=checks)
+    assert set(result.checked.values()) == {None} and result.not_in_model == ("repetition",)
 
 
 def test_a_recorded_clip_is_prepared_as_its_cell_and_transferred_to_itself(model, clips):

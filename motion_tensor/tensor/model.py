@@ -288,10 +288,10 @@ class MotionModel:
         from ..analysis import project
         return project(self, motion, method=method)
 
-    def classify(self, motion: Motion, by: str = "weights", method: str = "joint"):
+    def classify(self, motion: Motion, by: str = "weights", method: str = "joint", checks=None):
         """The nearest label per natural mode, with ``.confidence`` per mode (:func:`motion_tensor.analysis.classify`)."""
         from ..analysis import classify
-        return classify(self, motion, by=by, method=method)
+        return classify(self, motion, by=by, method=method, checks=checks)
 
     def transfer(self, motion: Motion, weights: Mapping, as_clip: bool = True) -> Motion:
         """The clip with the named modes' weights replaced (:func:`motion_tensor.analysis.transfer`)."""

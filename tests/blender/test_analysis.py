@@ -1,5 +1,7 @@
 """Analyse Clip, Transfer Style, Blend Timing and Show Confidence in Blender (issue 16, Blender)."""
 
+import re
+
 import bpy
 import numpy as np
 import pytest
@@ -27,9 +29,16 @@ def test_analyse_clip_shows_the_clips_weights_and_labels(scene):
         entries = {i.label: i.weight for i in settings.analysis if i.mode == mode}
         assert sum(entries.values()) == pytest.approx(1.0)
         assert entries[getattr(clip, mode)] == pytest.approx(1.0, abs=1e-6)   # a clip of the model
-        assert f"{mode} {getattr(clip, mode)} (" in settings.analysis_labels
+    # no made-up percentages: how often the model's own left-out takes with as close a call were right,
+    # and a new clip is a new take, so its repetition is not one of the model's
+    lines = settings.analysis_labels.split("; ")
+    assert lines[2] == "repetition: not in the model (a new clip is a new take)" and "%" not in settings.analysis_labels
+    for line, mode in zip(lines, ("actor", "style")):
+        assert re.fullmatch(rf"{mode} {getattr(clip, mode)} \((\d+) of (\d+) left-out takes this close were right\)",
+                            line), line
     drawn = draw_panels(("analysis",))
     assert ("operator", "motion_tensor.transfer_style") in drawn and ("prop", "weight") in drawn
+    assert all(("label", line) in drawn for line in lines)
 
 
 def test_analyse_without_an_active_clip_is_refused_and_changes_nothing(scene):
