@@ -119,7 +119,7 @@ def timings(data: Path, repeats: int) -> None:
     print(f"\n{'synthetic' if synthetic else 'HDM05'} demo clips: {len(motions)}; folding in {new.name} "
           f"as {cell}")
     for ranks in ({}, {"frame": 20, "dof": 26}):
-        model = MotionModel(build_tensor(rest, fill="impute"))
+        model = MotionModel(build_tensor(rest, fill="impute", takes="all"))
         model = model.truncate(ranks) if ranks else model
 
         def rebuild():

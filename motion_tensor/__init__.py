@@ -24,8 +24,8 @@ from .physics import (
 )
 from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
 from .tensor import (
-    MotionModel, MotionTensor, build_tensor, e_mot, e_total, hosvd, load_model, memory_percent,
-    pca_baseline,
+    MotionModel, MotionTensor, TakeSelection, build_tensor, choose_takes, e_mot, e_total, hosvd, load_model,
+    memory_percent, pca_baseline,
 )
 from .synthetic import synthetic_motions
 from .quality import MotionQuality, motion_quality
@@ -53,7 +53,7 @@ __all__ = [
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
     "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
-    "build_tensor", "MotionTensor", "hosvd", "MotionModel", "load_model", "memory_percent",
+    "build_tensor", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel", "load_model", "memory_percent",
     "e_mot", "e_total", "pca_baseline", "synthetic_motions", "motion_quality", "MotionQuality",
     "RATING_SCALE", "parse_rank_settings", "rating_session", "model_clips", "RatingSession", "load_session",
     "session_rows", "write_ratings_csv", "read_ratings_csv", "key_path", "write_rating_sheet",

@@ -38,33 +38,41 @@ def _build_clips(scene):
     return clips
 
 
-def _take_order(clip):
-    text = clip.repetition.strip()
-    return (0, int(text), "") if text.isdigit() else (1, 0, text)
+def _labels(clip) -> dict:
+    return {m: _label(getattr(clip, m)) for m in NATURAL_MODES}
 
 
-def choose_takes(clips, repetitions: str) -> tuple[list, str]:
+def choose_clips(clips, repetitions: str) -> tuple[list, str]:
     """The clips Build passes to the core under the Repetitions choice, and a summary of the choice.
 
-    ``common`` keeps the first k takes (in repetition order) of every actor
-    and style, k the smallest count among them, so the repetition mode is
-    full; ``impute`` and ``strict`` keep every clip (the core imputes or
-    refuses missing cells).  Choosing cells is the operator's business: the
-    core builds the grid from whatever clips it is given.
+    ``common`` is the core's :func:`~motion_tensor.tensor.takes.choose_takes` on the clips' labels,
+    what ``build_tensor`` keeps by default (the first k takes of every actor and style); ``impute``
+    and ``strict`` keep every clip (the core imputes or refuses missing cells).
     """
-    if repetitions != 'common':
-        return list(clips), ""
-    groups: dict[tuple, list] = {}
-    for clip in clips:
-        groups.setdefault((clip.actor.strip(), clip.style.strip()), []).append(clip)
-    counts = sorted(len(group) for group in groups.values())
-    k = counts[0]
-    kept = {clip.name for group in groups.values() for clip in sorted(group, key=_take_order)[:k]}
-    per = "per actor" if len({style for _, style in groups}) == 1 else "per actor and style"
-    spread = f"{counts[0]}" if counts[0] == counts[-1] else f"{counts[0]}–{counts[-1]}"
-    unused = len(clips) - len(kept)
-    summary = f"kept {k} of {spread} takes {per} (common)" + (f"; {unused} clips unused" if unused else "")
-    return [c for c in clips if c.name in kept], summary
+    from ..motion_tensor.tensor.takes import choose_takes
+    selection = choose_takes([_labels(c) for c in clips], NATURAL_MODES,
+                             'common' if repetitions == 'common' else 'all')
+    return [clips[i] for i in selection.kept], selection.summary()
+
+
+def _missing_cells(error, settings, clips) -> ValueError:
+    """A build refused for grid cells without a clip, in the panel's terms, advising only the settings
+    that would let it through: Repetitions: Common only fills cells of actor/style pairs that have a take."""
+    def cell(labels):
+        return ", ".join(f"{mode} {labels[mode]}" for mode in NATURAL_MODES)
+
+    cells = [cell(c) for c in error.missing_cells]
+    listed = "; ".join(cells[:6]) + (f"; and {len(cells) - 6} more" if len(cells) > 6 else "")
+    present = {(c.actor.strip(), c.style.strip()) for c in clips}
+    empty = sorted({(str(c["actor"]), str(c["style"])) for c in error.missing_cells} - present)
+    include = ("include takes of " + ", ".join(f"{actor} in {style}" for actor, style in empty)
+               + " (import them, or tick Include)") if empty else "include the missing takes"
+    if settings.repetitions == 'common':
+        settings_advice = "set Missing Cells to Impute"
+    else:
+        settings_advice = "set Repetitions to " + ("All, Imputed" if empty else "Common or All, Imputed")
+    return ValueError(f"{len(cells)} of {error.n_cells} grid cells have no clip ({listed}); "
+                      f"{settings_advice}, or {include}")
 
 
 def _fill(settings):
@@ -95,6 +103,7 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
     match_scene_timing: BoolProperty(**MATCH_SCENE_TIMING)
 
     def execute(self, context):
+        from ..motion_tensor.errors import MissingCellsError
         from ..motion_tensor.tensor import build_tensor
         from ..motion_tensor.tensor.model import MotionModel
         from . import bridge
@@ -111,7 +120,7 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
             if unlabelled:
                 raise ValueError(f"clips without actor/style/repetition labels: {', '.join(unlabelled)}")
             included = {c.name for c in clips}
-            clips, takes = choose_takes(clips, settings.repetitions)
+            clips, takes = choose_clips(clips, settings.repetitions)
             names = [c.name for c in clips]
             reference = settings.reference_clip or names[0]
             if reference not in names:
@@ -122,13 +131,17 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
                 motions = []
                 for done, clip in enumerate(clips):
                     motion = bridge.motion_from_action(clip.armature, clip.action, name=clip.name)
-                    motion.labels = {m: _label(getattr(clip, m)) for m in NATURAL_MODES}
+                    motion.labels = _labels(clip)
                     motions.append(motion)
                     window_manager.progress_update(done + 1)
-                tensor = build_tensor(motions, modes=NATURAL_MODES, layout=settings.layout,
-                                      representation=settings.representation, reference=names.index(reference),
-                                      features=settings.features, n_frames=settings.n_frames or None,
-                                      fill=_fill(settings))
+                try:
+                    tensor = build_tensor(motions, modes=NATURAL_MODES, layout=settings.layout,
+                                          representation=settings.representation,
+                                          reference=names.index(reference), features=settings.features,
+                                          n_frames=settings.n_frames or None, fill=_fill(settings),
+                                          takes="all")  # chosen above
+                except MissingCellsError as error:
+                    raise _missing_cells(error, settings, clips) from error
                 window_manager.progress_update(len(clips) + 1)
                 sparse = sparse_keys_warning(clips, motions, tensor.fps)
                 model = MotionModel(tensor)

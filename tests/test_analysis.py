@@ -317,7 +317,7 @@ def test_a_clip_folds_into_an_imputed_cell_as_a_rebuild_would(synthetic_model):
     clips = synthetic_motions(n_actors=3, n_styles=2, n_repetitions=2)
     new, rest = clips[-1], clips[:-1]
     cell = {m: new.labels[m] for m in ("actor", "style", "repetition")}
-    small = MotionModel(build_tensor(rest, align=None, fill="impute"))
+    small = MotionModel(build_tensor(rest, align=None, fill="impute", takes="all"))
     folded, report = small.add(new, cell, compare=True)
     index = folded.tensor.cell_index(cell)
     assert folded.tensor.observed.all() and report["cell"] == cell and report["new_labels"] == {}

@@ -85,12 +85,12 @@ def test_single_valued_modes_are_kept_and_may_be_left_out_of_cells(motions):
 def test_missing_cells_are_listed_or_imputed(motions):
     kept = [m for m in motions if (m.labels["actor"], m.labels["repetition"]) != ("A2", 1)]
     with pytest.raises(MissingCellsError, match="2 of 12 grid cells have no motion") as info:
-        build_tensor(kept, align=None)
+        build_tensor(kept, align=None, takes="all")
     assert "'actor': 'A2'" in str(info.value) and "fill='impute'" in str(info.value)
     assert info.value.n_cells == 12 and info.value.missing_cells == [
         {"actor": "A2", "style": style, "repetition": 1} for style in ("deposit", "grab")]
     assert info.value.advice not in info.value.message      # an interface can give its own
-    tensor = build_tensor(kept, align=None, fill="impute")
+    tensor = build_tensor(kept, align=None, fill="impute", takes="all")
     assert tensor.observed.sum() == 10 and not tensor.observed[1, 0, 0]
     assert tensor.motion({"actor": "A2", "style": "grab", "repetition": 1}).metadata["imputed"]
 

@@ -172,7 +172,7 @@ def test_imputation_beats_the_per_mode_mean_on_hidden_real_cells(mocap_dir):
 
 def test_build_with_missing_real_cells_imputes_them(grab):
     kept = [m for m in grab if (m.labels["actor"], m.labels["repetition"]) != ("bk", 2)]
-    tensor = build_tensor(kept, fill="impute")
+    tensor = build_tensor(kept, fill="impute", takes="all")
     clip = tensor.motion({"actor": "bk", "repetition": 2})
     assert clip.metadata["imputed"] and not tensor.observed[1, 0, 1]
     assert np.allclose(np.linalg.norm(clip.rotations, axis=-1), 1.0, rtol=0, atol=8 * EPS)

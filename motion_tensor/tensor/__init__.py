@@ -9,9 +9,11 @@ from .decomposition import fold, hooi, hosvd, impute_missing, mode_dot, multi_mo
 from .metrics import (e_mot, e_total, euler_error, memory_percent, pca_baseline, per_frame_error,
                       per_joint_error)
 from .model import MotionModel, load_model
+from .takes import TAKE_CHOICES, TakeSelection, choose_takes
 
 __all__ = [
     "MotionTensor", "build_tensor", "fold", "hooi", "hosvd", "impute_missing", "mode_dot",
     "multi_mode_dot", "unfold", "e_mot", "e_total", "euler_error", "memory_percent",
     "pca_baseline", "per_frame_error", "per_joint_error", "MotionModel", "load_model",
+    "TAKE_CHOICES", "TakeSelection", "choose_takes",
 ]

@@ -54,6 +54,7 @@ from ..physics.features import feature_preset_for
 from ..preprocess import normalize_root, orientation_filter, resample
 from ..retarget import find_bone_map, retarget as retarget_motion
 from .decomposition import impute_missing
+from .takes import choose_takes
 
 __all__ = ["build_tensor", "MotionTensor", "Representation"]
 
@@ -439,7 +440,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                  align: Callable[[list[Motion], int], list[Motion]] | str | None = "dtw",
                  impute_ranks: Sequence[int | None] | None = None, *,
                  skeleton: Skeleton | None = None, retarget: bool = True,
-                 group_size: int | None | str = "auto") -> MotionTensor:
+                 group_size: int | None | str = "auto", takes: str = "common") -> MotionTensor:
     """Stack labelled motions into a :class:`MotionTensor`.
 
     Parameters
@@ -464,7 +465,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         See the module docstring.
     reference : int or str
         The clip everything is aligned to: an index into ``motions`` or a
-        clip name.
+        clip name.  It must be among the takes kept (see ``takes``).
     features
         Feature spec for the time warping (:func:`motion_tensor.physics.motion_features`);
         ``"auto"`` takes the paper's preset for the clips' motion class
@@ -486,6 +487,15 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     fill : {None, "impute"}
         Missing grid cells raise an error listing them (``None``), or are
         filled by low-rank imputation (:func:`~motion_tensor.tensor.decomposition.impute_missing`).
+    takes : {"common", "all"}
+        When actors recorded a style a different number of times:
+        ``"common"`` keeps the first k takes of every group (k the fewest a
+        group has, :func:`~motion_tensor.tensor.takes.choose_takes`, as the
+        Blender extension's Build does), so only groups without any take
+        are missing cells; ``reference["takes"]`` says what was kept and
+        ``reference["unused"]`` names the clips left out.  ``"all"`` keeps
+        every clip, so fewer takes are missing cells too (refused, or
+        imputed with ``fill="impute"``).
     align : "dtw", None or callable
         ``"dtw"`` runs the paper's preprocessing and multiscale-DTW alignment
         (orientation filter, :func:`motion_tensor.warping.align_motions`
@@ -535,6 +545,14 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     if unlabelled:
         raise MotionTensorError(f"motions lack labels for modes {modes}: {', '.join(unlabelled)}")
     reference_index = _reference_index(motions, reference)
+    selection = choose_takes([m.labels for m in motions], modes, takes)
+    unused = [motions[i].name or f"motion {i}" for i in selection.unused]
+    if reference_index not in selection.kept:
+        raise MotionTensorError(f"reference clip {unused[selection.unused.index(reference_index)]!r} is "
+                                f"among the takes left unused ({selection.summary()}); choose another "
+                                "reference or pass takes='all'")
+    reference_index = selection.kept.index(reference_index)
+    motions = [motions[i] for i in selection.kept]
 
     if retarget:
         motions, retargeted, bone_maps = _onto_one_skeleton(
@@ -610,6 +628,9 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     ref = motions[reference_index]
     reference_info = {"name": ref.name, "labels": dict(ref.labels), "source_frames": ref.n_frames,
                       "source_fps": ref.fps, "n_frames": frames, "fps": aligned[reference_index].fps}
+    if selection.per_group is not None:
+        reference_info["takes"] = selection.summary()
+        reference_info["unused"] = unused
     # How the clips were prepared, so that new clips can be prepared the same way (analysis).
     if retargeted:
         reference_info["retargeted"] = retargeted

@@ -37,11 +37,35 @@ def test_common_repetitions_keep_the_first_takes_of_every_cell(uneven_scene, cap
 def test_all_takes_imputed_or_strict(uneven_scene):
     settings = uneven_scene.motion_tensor
     settings.repetitions = 'strict'
-    with pytest.raises(RuntimeError, match=r"1 of 8 grid cells have no motion.*; import the missing takes, "
-                                           r"or set Repetitions to Common or All, Imputed"):
+    with pytest.raises(RuntimeError, match=r"1 of 8 grid cells have no clip \(actor bk, style grabHighR, "
+                                           r"repetition 2\); set Repetitions to Common or All, Imputed, or "
+                                           r"include the missing takes$"):
         bpy.ops.motion_tensor.build_model()
     assert not settings.model_hash
     settings.repetitions = 'impute'
+    assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
+    assert settings.tensor_shape.endswith("actor 2 x style 2 x repetition 2")
+
+
+def test_a_style_an_actor_lacks_is_advised_on_by_what_would_build_it(registered, mocap_dir):
+    """Issue 23 #7: with Repetitions already Common, advise Missing Cells or the takes, not Common."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    import_clips(mocap_dir, {"grabHighR": CLIPS["grabHighR"],
+                             "depositFloorR": [f for f in CLIPS["depositFloorR"] if "_bk_" not in f]})
+    settings = bpy.context.scene.motion_tensor
+    assert settings.repetitions == 'common' and settings.fill == 'none'
+    cells = "actor bk, style depositFloorR, repetition 1; actor bk, style depositFloorR, repetition 2"
+    include = "include takes of bk in depositFloorR (import them, or tick Include)"
+    with pytest.raises(RuntimeError) as refused:
+        bpy.ops.motion_tensor.build_model()
+    assert str(refused.value).strip().endswith(f"2 of 8 grid cells have no clip ({cells}); set Missing Cells "
+                                               f"to Impute, or {include}")
+    settings.repetitions = 'strict'  # Common would not fill a pair without takes: not advised
+    with pytest.raises(RuntimeError) as refused:
+        bpy.ops.motion_tensor.build_model()
+    assert str(refused.value).strip().endswith(f"set Repetitions to All, Imputed, or {include}")
+    assert not settings.model_hash
+    settings.repetitions, settings.fill = 'common', 'impute'  # the advice, followed
     assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
     assert settings.tensor_shape.endswith("actor 2 x style 2 x repetition 2")
 

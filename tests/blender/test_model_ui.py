@@ -61,7 +61,7 @@ def test_build_reports_missing_cells_and_changes_nothing(registered, mocap_dir):
     import_clips(mocap_dir, clips)
     bpy.context.scene.motion_tensor.repetitions = 'strict'
     before = (len(bpy.data.objects), len(bpy.data.actions), set(bpy.context.scene.keys()))
-    with pytest.raises(RuntimeError, match=r"grid cells have no motion.*'bk'.*'repetition': 2"):
+    with pytest.raises(RuntimeError, match=r"grid cells have no clip \(actor bk, style \w+, repetition 2"):
         bpy.ops.motion_tensor.build_model()
     assert (len(bpy.data.objects), len(bpy.data.actions), set(bpy.context.scene.keys())) == before
     assert not bpy.context.scene.motion_tensor.weights

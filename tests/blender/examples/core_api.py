@@ -11,8 +11,11 @@ motions = mt.load_many(clips)                 # every .amc/.bvh in the folder, l
 tensor = mt.build_tensor(motions)             # modes frame, dof, actor, style, repetition
 model = mt.MotionModel(tensor)                # N-mode SVD
 print(f"tensor {tensor.data.shape}, labels {tensor.labels}")
+if tensor.reference.get("unused"):            # uneven takes: the first k of every actor and style
+    print(f"{tensor.reference['takes']}: {', '.join(tensor.reference['unused'])}")
 
-small = model.truncate({"frame": 20, "dof": 26})
+small = model.truncate({mode: min(rank, model.full_ranks[mode])  # at most a short model's ranks
+                        for mode, rank in {"frame": 20, "dof": 26}.items()})
 clip = tensor.cells()[0]
 error = mt.e_mot(tensor.motion(clip), small.reconstruct(clip))
 print(f"{small.memory_percent():.1f} % memory: E_total {small.e_total():.3f} deg, "
