@@ -1,18 +1,25 @@
-"""Foot skate of the demo model's outputs before and after ``fix_foot_skate``, and its speed.
+"""Feet of model outputs before and after ``fix_foot_skate``, by measures of their own; and its speed.
 
-Target (issue 14 §2): after the fix, every synthesized blend and every
-truncated reconstruction of the demo model (grabHighR/depositFloorR x 5 actors
-x 3 repetitions of HDM05, 64 aligned frames) skates no more than 1.2x the
-median of the source clips; leg joints change by what contact needs (the
-E_mot change of hip, knee and ankle joints is printed); 64 frames fix in at
-most 20 ms (median).  Contacts of model outputs are their source cells'
-(``blended_contacts``).  Timed in the same run, for scale: forward kinematics
-(``Motion.positions`` + ``Motion.world_rotations``) and ``MotionModel.synthesize``
-of the same 64 frames, and ``retarget`` of them onto the 101-joint Character
-Creator rig of ``cmu_bvh_iclone`` (the live path's other step).
+Targets (issue 22 §1), on two shared HDM05 models (grabHighR/depositFloorR and
+hopBothLegs1hops/jogLeftCircle4StepsRstart, every actor with 3 takes of both,
+``build_tensor(clips, fill='impute')``): every 50/50 actor blend and style blend,
+each style alone, the default weights and the truncated reconstructions of every
+cell at three truncations, after ``fix_foot_skate(motion)`` with default
+arguments, measured by :func:`motion_tensor.quality.motion_quality` (never the
+fix's own contacts):
 
-Without ``MOTION_TENSOR_DATA`` the demo's synthetic clip set stands in (and the
-retarget row is skipped).  Timed on one BLAS thread.
+- toe speed near the floor (``toe_speed_low``) at most 1.2x the median of the
+  source clips (resampled to 30 Hz, unwarped);
+- lowest toe (``min_toe_height``) at least -1 cm;
+- knees off their hinge (``hinge_off_axis``) at most 1 deg, knee flexion at
+  least -1 deg (``min_hinge_flexion`` also covers the elbows, which the fix does
+  not touch: the knees' own is printed and judged);
+- ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
+- 64 frames fix in at most 20 ms (median, one BLAS thread).
+
+Timed in the same run, for scale: forward kinematics of the same motion and
+``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,
+default ``../shared/mocap``).
 
 Usage::
 
@@ -34,124 +41,160 @@ import numpy as np  # noqa: E402
 REPO_ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO_ROOT))
 
-from motion_tensor.__main__ import demo_motions  # noqa: E402
-from motion_tensor.formats import load  # noqa: E402
-from motion_tensor.physics.contacts import (  # noqa: E402
-    blended_contacts, cell_contacts, fix_foot_skate, foot_skate,
-)
+from motion_tensor.formats import load_many  # noqa: E402
+from motion_tensor.physics.contacts import fix_foot_skate  # noqa: E402
+from motion_tensor.preprocess import resample  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
+from motion_tensor.quality import _flexion_signs, _hinge_axes, motion_quality  # noqa: E402
 from motion_tensor.report import run_times  # noqa: E402
-from motion_tensor.retarget import bone_map, retarget  # noqa: E402
 from motion_tensor.tensor import build_tensor  # noqa: E402
-from motion_tensor.tensor.metrics import rotation_errors  # noqa: E402
 from motion_tensor.tensor.model import MotionModel  # noqa: E402
 
 TARGET_MS = 20.0
 TARGET_RATIO = 1.2
+LOWEST_TOE = -0.01      # m
+HINGE_OFF = 1.0         # deg
+FLEXION = -1.0          # deg
+POP_ADDED = 2.0         # deg/frame
 TRUNCATIONS = ((20, 26), (12, 16), (6, 8))
+MODELS = {"grab/deposit": ("grabHighR", "depositFloorR"),
+          "hop/jog": ("hopBothLegs1hops", "jogLeftCircle4StepsRstart")}
+REPETITIONS = 3
 
 
 def data_dir() -> Path:
     return Path(os.environ.get("MOTION_TENSOR_DATA", REPO_ROOT.parent / "shared" / "mocap"))
 
 
-def leg_joints(motion) -> list[int]:
-    joints = find_landmarks(motion.skeleton).joints()
-    return [joints[f"{s}_{l}"] for s in ("left", "right") for l in ("hip", "knee", "ankle")]
+def clip_paths(data: Path, styles) -> list[Path]:
+    """Per style, the first takes of every actor with :data:`REPETITIONS` takes of each."""
+    folder = data / "hdm05" / "cut_amc"
+    takes: dict[str, dict[str, list[Path]]] = {}
+    for style in styles:
+        for path in sorted((folder / style).glob(f"HDM_*_{style}_*.amc")):
+            takes.setdefault(path.name.split("_")[1], {}).setdefault(style, []).append(path)
+    actors = [a for a, found in sorted(takes.items())
+              if all(len(found.get(s, [])) >= REPETITIONS for s in styles)]
+    return [p for s in styles for a in actors for p in takes[a][s][:REPETITIONS]]
 
 
-def toe_skate(motion) -> float:
-    """The issue's yardstick: mean horizontal speed (m/s) of the toe joints over the frames
-    they are within 3 cm of the floor (the clip's 5th-percentile lowest toe height)."""
-    joints = find_landmarks(motion.skeleton).joints()
-    toes = motion.positions()[:, [joints["left_toe"], joints["right_toe"]]]
-    up = "xyz".index(motion.skeleton.up_axis)
-    heights = toes[..., up] - np.percentile(toes[..., up].min(axis=1), 5)
-    velocity = np.gradient(toes, axis=0) * motion.fps
-    velocity[..., up] = 0.0
-    near = heights < 0.03
-    return float(np.linalg.norm(velocity, axis=-1)[near].mean()) if near.any() else 0.0
-
-
-def skate_rows(model: MotionModel, grid: np.ndarray) -> list[tuple]:
-    """``(case, skate before, after, E_mot change of the leg joints, toe skate before, after)``
-    per model output."""
+def model_outputs(model: MotionModel) -> list[tuple[str, object]]:
     tensor = model.tensor
     styles, actors = tensor.labels["style"], tensor.labels["actor"]
-    cases = [("style 50/50", model.synthesize({"style": {styles[0]: 0.5, styles[1]: 0.5}}))]
-    for actor in actors:
-        cases.append((f"actor {actor}", model.synthesize({"actor": {actor: 1.0}})))
-        for style in styles:
-            cases.append((f"actor {actor}, {style}",
-                          model.synthesize({"actor": {actor: 1.0}, "style": {style: 1.0}})))
-    cases = [(name, m, blended_contacts(grid, m.metadata["weights"])) for name, m in cases]
+    cases = [("default weights", model.synthesize())]
+    cases += [(f"style {a}/{b} 50/50", model.synthesize({"style": {a: 0.5, b: 0.5}}))
+              for i, a in enumerate(styles) for b in styles[i + 1:]]
+    cases += [(f"style {s}", model.synthesize({"style": {s: 1.0}})) for s in styles]
+    cases += [(f"actor {a}/{b} 50/50", model.synthesize({"actor": {a: 0.5, b: 0.5}}))
+              for i, a in enumerate(actors) for b in actors[i + 1:]]
     for frame_rank, dof_rank in TRUNCATIONS:
         truncated = model.truncate({"frame": frame_rank, "dof": dof_rank})
-        for cell in tensor.cells():
-            one_hot = [np.eye(n)[i] for n, i in zip(tensor.grid_shape, cell)]
-            labels = "/".join(str(v) for v in tensor.cell_labels(cell).values())
-            cases.append((f"rec {frame_rank}/{dof_rank} {labels}", truncated.reconstruct(cell),
-                          blended_contacts(grid, one_hot)))
-    rows = []
-    for name, motion, contacts in cases:
-        fixed = fix_foot_skate(motion, contacts)
-        change = rotation_errors(motion.rotations, fixed.rotations)[:, leg_joints(motion)].mean()
-        rows.append((name, foot_skate(motion, contacts), foot_skate(fixed, contacts), change,
-                     toe_skate(motion), toe_skate(fixed)))
-    return rows
+        cases += [(f"rec {frame_rank}/{dof_rank} "
+                   + "/".join(str(v) for v in tensor.cell_labels(cell).values()),
+                   truncated.reconstruct(cell)) for cell in tensor.cells()]
+    return cases
+
+
+def knee_flexion(motion) -> float | None:
+    """The smallest flexion (deg) of the 1-DOF knees, as ``motion_quality`` measures hinges."""
+    skel = motion.skeleton
+    axes = _hinge_axes(skel)
+    marks = find_landmarks(skel).joints()
+    knees = {marks[k]: s for k, s in ((f"{side}_knee", None) for side in ("left", "right"))
+             if k in marks}
+    signs = {j: s for j, s in _flexion_signs(skel, axes).items() if j in knees}
+    if not signs:
+        return None
+    flexion = []
+    for joint, sign in signs.items():
+        q = motion.rotations[:, joint]
+        twist = np.degrees(2.0 * np.arctan2(q[:, 1:] @ axes[joint], q[:, 0]))
+        flexion.append(sign * ((twist + 180.0) % 360.0 - 180.0))
+    return float(np.min(flexion))
+
+
+def failures(before, after, limit: float, knee: float | None) -> list[str]:
+    found = []
+    if after.toe_speed_low is not None and after.toe_speed_low > limit:
+        found.append("toe speed")
+    if after.min_toe_height is not None and after.min_toe_height < LOWEST_TOE:
+        found.append("lowest toe")
+    if after.hinge_off_axis is not None and after.hinge_off_axis > HINGE_OFF:
+        found.append("hinge")
+    if knee is not None and knee < FLEXION:
+        found.append("knee flexion")
+    if after.p99_pop is not None and after.p99_pop > before.p99_pop + POP_ADDED:
+        found.append("pop")
+    return found
+
+
+def _value(value, scale=1.0, digits=2) -> str:
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def report_model(name: str, styles, data: Path) -> tuple[int, int, object]:
+    clips = load_many(clip_paths(data, styles))
+    model = MotionModel(build_tensor(clips, fill="impute"))
+    speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
+              if q.toe_speed_low is not None]
+    limit = TARGET_RATIO * float(np.median(speeds))
+    print(f"## {name}: {len(clips)} clips, {model.tensor.n_frames} frames; source clips (30 Hz) "
+          f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s\n")
+    print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'hinge off':>11} "
+          f"{'knee flex':>13} {'p99 pop':>13}  failing")
+    rows, failed = [], 0
+    for label, motion in model_outputs(model):
+        fixed = fix_foot_skate(motion)
+        before, after = motion_quality(motion), motion_quality(fixed)
+        knees = knee_flexion(motion), knee_flexion(fixed)
+        wrong = failures(before, after, limit, knees[1])
+        failed += bool(wrong)
+        rows.append((label, before, after, wrong, knees))
+    for label, before, after, wrong, knees in rows:
+        if label.startswith("rec") and not wrong:
+            continue
+        print(f"{label:<44} {_value(before.toe_speed_low):>5} -> {_value(after.toe_speed_low):<5} "
+              f"{_value(before.min_toe_height, 100, 1):>6} -> {_value(after.min_toe_height, 100, 1):<5} "
+              f"{_value(before.hinge_off_axis, 1, 1):>4} -> {_value(after.hinge_off_axis, 1, 1):<4} "
+              f"{_value(knees[0], 1, 1):>5} -> {_value(knees[1], 1, 1):<5} "
+              f"{_value(before.p99_pop, 1, 1):>5} -> {_value(after.p99_pop, 1, 1):<5}  "
+              f"{', '.join(wrong)}")
+    for frame_rank, dof_rank in TRUNCATIONS:
+        group = [r for r in rows if r[0].startswith(f"rec {frame_rank}/{dof_rank} ")]
+        worst = lambda k, f=max: f((getattr(r[2], k) for r in group  # noqa: E731
+                                    if getattr(r[2], k) is not None), default=None)
+        knee = min((r[4][1] for r in group if r[4][1] is not None), default=None)
+        print(f"{f'{len(group)} reconstructions {frame_rank}/{dof_rank}, worst after':<44} "
+              f"{'':>5}    {_value(worst('toe_speed_low')):<5} {'':>6}    "
+              f"{_value(worst('min_toe_height', min), 100, 1):<5} {'':>4}    "
+              f"{_value(worst('hinge_off_axis'), 1, 1):<4} {'':>5}    "
+              f"{_value(knee, 1, 1):<5}  "
+              f"{sum(bool(r[3]) for r in group)} failing")
+    print(f"\n{name}: {len(rows) - failed} of {len(rows)} outputs meet every target\n")
+    return failed, len(rows), model
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args(argv)
-    motions, synthetic = demo_motions(data_dir())
-    if synthetic:
-        print("no HDM05 clips: SYNTHETIC demo clips stand in")
-    model = MotionModel(build_tensor(motions))
+    data = data_dir()
+    if not clip_paths(data, MODELS["grab/deposit"]):
+        print(f"no HDM05 clips under {data}: nothing to measure")
+        return 1
+    model = None
+    for name, styles in MODELS.items():
+        _, _, built = report_model(name, styles, data)
+        model = model or built
     tensor = model.tensor
-    grid = cell_contacts(tensor)
-    sources = [foot_skate(tensor.motion(cell), grid[cell]) for cell in tensor.cells()]
-    limit = TARGET_RATIO * float(np.median(sources))
-    toes = [toe_skate(tensor.motion(cell)) for cell in tensor.cells()]
-    print(f"source clips: foot skate median {np.median(sources):.3f} m/s "
-          f"(min {min(sources):.3f}, max {max(sources):.3f}); limit {limit:.3f} m/s; "
-          f"toe speed within 3 cm of the floor median {np.median(toes):.3f} m/s\n")
-    rows = skate_rows(model, grid)
-    print(f"{'model output':<36} {'before m/s':>10} {'after m/s':>10} {'legs dE_mot deg':>16} "
-          f"{'toe<3cm before':>15} {'after':>6}")
-    for name, before, after, change, toe_before, toe_after in rows:
-        if not name.startswith("rec"):
-            print(f"{name:<36} {before:10.3f} {after:10.3f} {change:16.2f} {toe_before:15.3f} "
-                  f"{toe_after:6.3f}")
-    for frame_rank, dof_rank in TRUNCATIONS:
-        group = [r for r in rows if r[0].startswith(f"rec {frame_rank}/{dof_rank} ")]
-        before, after, change, toe_before, toe_after = (np.array([r[k] for r in group])
-                                                        for k in (1, 2, 3, 4, 5))
-        print(f"{f'{len(group)} reconstructions {frame_rank}/{dof_rank}':<36} "
-              f"{np.median(before):10.3f} {after.max():10.3f} {np.median(change):16.2f} "
-              f"{np.median(toe_before):15.3f} {np.median(toe_after):6.3f}"
-              f"   (median before, max after, median change (max {change.max():.2f}), "
-              f"toe medians)")
-    worst = max(r[2] for r in rows)
-    print(f"\nworst after the fix: {worst:.3f} m/s = {worst / np.median(sources):.2f}x the source "
-          f"median (target <= {TARGET_RATIO}x): {'met' if worst <= limit else 'NOT met'}\n")
-
     blend = model.synthesize({"style": dict.fromkeys(tensor.labels["style"], 0.5)})
-    contacts = blended_contacts(grid, blend.metadata["weights"])
     timed = {
-        f"fix_foot_skate, {blend.n_frames} frames": lambda: fix_foot_skate(blend, contacts),
+        f"fix_foot_skate, {blend.n_frames} frames": lambda: fix_foot_skate(blend),
         "peer: forward kinematics (positions + world rotations)":
             lambda: (blend.positions(), blend.world_rotations()),
         "peer: MotionModel.synthesize": lambda: model.synthesize(
             {"style": dict.fromkeys(tensor.labels["style"], 0.5)}),
     }
-    iclone = sorted((data_dir() / "cmu_bvh_iclone").glob("*.bvh"))
-    if iclone and not synthetic:
-        rig = load(iclone[0]).skeleton
-        mapping = bone_map(blend.skeleton, rig)
-        timed[f"retarget onto the {rig.n_joints}-joint CC rig (map given)"] = \
-            lambda: retarget(blend, rig, mapping)
     results = {}
     for name, function in timed.items():
         wall, cpu = run_times(function, args.repeats)
@@ -163,8 +206,7 @@ def main(argv=None) -> int:
         print(f"{name:<60} {1e3 * wall:8.2f} {1e3 * cpu:8.2f} {1e3 * best:8.2f} "
               f"{1e3 * wall / fix_ms:6.2f}")
     print(f"\nfix_foot_skate: {fix_ms:.2f} ms for {blend.n_frames} frames "
-          f"(target <= {TARGET_MS} ms): "
-          f"{'met' if fix_ms <= TARGET_MS else 'NOT met'}")
+          f"(target <= {TARGET_MS} ms): {'met' if fix_ms <= TARGET_MS else 'NOT met'}")
     return 0
 
 

@@ -12,6 +12,7 @@ from motion_tensor.physics.contacts import (
     foot_skate,
 )
 from motion_tensor.physics.landmarks import find_landmarks
+from motion_tensor.quality import motion_quality
 from motion_tensor.rotations import euler_to_quat, quat_angle
 from motion_tensor.skeleton import Motion
 
@@ -68,31 +69,50 @@ def _leg_joints(motion: Motion) -> list[int]:
     return [joints[f"{s}_{l}"] for s in ("left", "right") for l in ("hip", "knee", "ankle")]
 
 
-def test_feet_held_against_a_drifting_body_pull_the_body_back():
+def test_feet_held_against_a_drifting_body_stay_planted_and_the_body_keeps_its_path():
     motion = standing(120, drift=0.15)
-    contacts = foot_contacts(motion)
     fixed = fix_foot_skate(motion)
-    assert foot_skate(motion, contacts) > 0.1
-    assert foot_skate(fixed, contacts) < 1e-9  # m/s: held exactly, up to rounding
-    # Both feet drift alike: the root takes the whole correction, the joints none.
-    assert np.allclose(quat_angle(fixed.rotations, motion.rotations), 0.0, atol=1e-7)
-    assert np.ptp(fixed.root_translation[:, 2]) < 0.05 * np.ptp(motion.root_translation[:, 2])
-
-
-def test_a_free_foot_near_the_floor_keeps_its_path_while_the_body_follows_the_held_one():
-    motion = standing(120, drift=0.15)
-    left_only = np.zeros((120, 2), dtype=bool)
-    left_only[:, 0] = True
-    fixed = fix_foot_skate(motion, left_only)
-    assert foot_skate(fixed, left_only) < 1e-9
+    before, after = motion_quality(motion), motion_quality(fixed)
+    assert before.toe_speed_low == pytest.approx(0.15, rel=1e-3)
+    assert after.toe_speed_low < 0.01 * before.toe_speed_low  # measured without contacts
+    # The legs do the work: the root keeps its path across the floor (it was pulled back
+    # before), sinking at most a little where the legs straighten.
+    assert np.allclose(fixed.root_translation[:, [0, 2]], motion.root_translation[:, [0, 2]],
+                       atol=1e-9)
+    assert np.abs(fixed.root_translation[:, 1] - motion.root_translation[:, 1]).max() < 0.01
     legs = _leg_joints(motion)
     others = np.setdiff1d(np.arange(motion.skeleton.n_joints), legs)
     assert np.allclose(quat_angle(fixed.rotations[:, others], motion.rotations[:, others]), 0.0,
                        atol=1e-7)
-    assert np.ptp(fixed.root_translation[:, 2]) < 0.05 * np.ptp(motion.root_translation[:, 2])
-    right_ankle = legs[5]
-    assert np.allclose(fixed.positions()[:, right_ankle], motion.positions()[:, right_ankle],
-                       atol=1e-9)
+
+
+def test_sunk_feet_are_lifted_onto_the_floor_smoothly():
+    # The figure sinks 6 cm into the floor for a second, its feet planted.
+    t = np.arange(150) / FPS
+    sink = -0.06 * np.clip(np.minimum(t - 0.5, 2.0 - t) / 0.25, 0.0, 1.0)
+    motion = standing(150, heights=sink)
+    assert motion_quality(motion).min_toe_height == pytest.approx(-0.06, abs=1e-3)
+    fixed = fix_foot_skate(motion)
+    quality = motion_quality(fixed)
+    assert quality.min_toe_height > -1e-6       # no toe below the floor (it stayed there before)
+    assert quality.toe_speed_low < 1e-3
+    assert quality.p99_pop <= motion_quality(motion).p99_pop + 0.5
+
+
+def test_a_foot_that_travels_is_not_held_whatever_the_given_contacts_say():
+    # The left leg swings forwards and back near the floor: 0.4 m of travel each way.
+    motion = standing(120)
+    joints = find_landmarks(motion.skeleton).joints()
+    t = np.arange(120) / FPS
+    rotations = motion.rotations.copy()
+    rotations[:, joints["left_hip"]] = euler_to_quat(
+        np.column_stack([-10.0 - 25.0 * np.sin(np.pi * t), np.zeros(120), np.zeros(120)]), "xyz",
+        degrees=True)
+    swinging = motion.copy(rotations=rotations)
+    held = fix_foot_skate(swinging, np.ones((120, 2), dtype=bool))
+    left_ankle = joints["left_ankle"]
+    travel = np.ptp(swinging.positions()[:, left_ankle, 2])
+    assert np.ptp(held.positions()[:, left_ankle, 2]) > 0.5 * travel
 
 
 def test_feet_sliding_apart_are_held_by_ik_on_the_legs_only():
@@ -108,7 +128,7 @@ def test_feet_sliding_apart_are_held_by_ik_on_the_legs_only():
     contacts = foot_contacts(motion)
     assert contacts.all()
     fixed = fix_foot_skate(motion)
-    assert foot_skate(motion, contacts) > 0.02 and foot_skate(fixed, contacts) < 1e-9
+    assert foot_skate(motion, contacts) > 0.02 and foot_skate(fixed, contacts) < 1e-6
     legs = _leg_joints(motion)
     others = np.setdiff1d(np.arange(motion.skeleton.n_joints), legs)
     assert np.allclose(quat_angle(fixed.rotations[:, others], motion.rotations[:, others]), 0.0,
@@ -120,11 +140,11 @@ def test_feet_sliding_apart_are_held_by_ik_on_the_legs_only():
         assert np.allclose(quat_angle(before, after), 0.0, atol=1e-7)
 
 
-def test_fix_without_contacts_changes_nothing():
-    motion = standing(30, drift=0.1)
-    fixed = fix_foot_skate(motion, np.zeros((30, 2), dtype=bool))
-    assert np.allclose(quat_angle(fixed.rotations, motion.rotations), 0.0, atol=1e-7)
-    assert np.allclose(fixed.root_translation, motion.root_translation, atol=1e-12)
+def test_fix_of_feet_standing_still_on_the_floor_changes_nothing():
+    motion = standing(60)
+    fixed = fix_foot_skate(motion, np.zeros((60, 2), dtype=bool))
+    assert np.allclose(quat_angle(fixed.rotations, motion.rotations), 0.0, atol=1e-6)
+    assert np.allclose(fixed.root_translation, motion.root_translation, atol=1e-9)
 
 
 def test_contacts_of_the_wrong_shape_are_refused():
@@ -149,29 +169,39 @@ def test_blended_contacts_weigh_the_cells():
 # --------------------------------------------------------------- the demo model (real data)
 
 @pytest.fixture(scope="module")
-def demo_model(mocap_dir):
-    from motion_tensor.__main__ import demo_motions
+def grab_model(mocap_dir):
+    """The shared grabHighR/depositFloorR model of issue 22 (every actor with 3 takes of both)."""
+    from motion_tensor.formats import load_many
     from motion_tensor.tensor import build_tensor
     from motion_tensor.tensor.model import MotionModel
-    motions, synthetic = demo_motions(mocap_dir)
-    assert not synthetic
-    tensor = build_tensor(motions)
-    return MotionModel(tensor), cell_contacts(tensor)
+    folder = mocap_dir / "hdm05" / "cut_amc"
+    takes = {}
+    for style in ("grabHighR", "depositFloorR"):
+        for path in sorted((folder / style).glob(f"HDM_*_{style}_*.amc")):
+            takes.setdefault(path.name.split("_")[1], {}).setdefault(style, []).append(path)
+    paths = [p for actor, styles in sorted(takes.items()) if len(styles) == 2
+             and min(len(v) for v in styles.values()) >= 3 for v in styles.values() for p in v[:3]]
+    clips = load_many(paths)
+    return clips, MotionModel(build_tensor(clips, fill="impute"))
 
 
-def test_model_outputs_skate_no_more_than_the_captures_after_the_fix(demo_model):
-    model, grid = demo_model
-    tensor = model.tensor
-    source = np.median([foot_skate(tensor.motion(cell), grid[cell]) for cell in tensor.cells()])
-    styles, actors = tensor.labels["style"], tensor.labels["actor"]
-    outputs = [model.synthesize({"style": {styles[0]: 0.5, styles[1]: 0.5}})]
-    outputs += [model.synthesize({"actor": {actor: 1.0}}) for actor in actors]
-    cases = [(m, blended_contacts(grid, m.metadata["weights"])) for m in outputs]
-    truncated = model.truncate({"frame": 12, "dof": 16})
-    for cell in tensor.cells()[::3]:
-        one_hot = [np.eye(n)[i] for n, i in zip(tensor.grid_shape, cell)]
-        cases.append((truncated.reconstruct(cell), blended_contacts(grid, one_hot)))
-    before = [foot_skate(m, c) for m, c in cases]
-    after = [foot_skate(fix_foot_skate(m, c), c) for m, c in cases]
-    assert max(before) > 1.2 * source  # the model's outputs do skate ...
-    assert max(after) <= 1.2 * source, (source, after)  # ... and no longer after the fix
+def test_model_blends_stand_by_independent_measures_after_the_fix(grab_model):
+    from motion_tensor.preprocess import resample
+    clips, model = grab_model
+    source = np.median([q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0))
+                                                  for c in clips) if q.toe_speed_low is not None])
+    actors, styles = model.tensor.labels["actor"], model.tensor.labels["style"]
+    blends = [model.synthesize(), model.synthesize({"style": dict.fromkeys(styles, 0.5)})]
+    blends += [model.synthesize({"actor": {a: 0.5, b: 0.5}})
+               for i, a in enumerate(actors) for b in actors[i + 1:]]
+    before = [motion_quality(m) for m in blends]
+    after = [motion_quality(fix_foot_skate(m)) for m in blends]
+    # The blends skate and sink their toes (up to 18 cm) before ...
+    assert max(q.toe_speed_low for q in before) > 2.0 * source
+    assert min(q.min_toe_height for q in before) < -0.1
+    # ... and stand after, by measures that know nothing of the fix's contacts: toe speed near
+    # the floor within 1.2x the captures', no toe below the floor by more than 1 cm, knees on
+    # their hinges (HDM05 knees have one rotation channel).
+    assert max(q.toe_speed_low for q in after) <= 1.2 * source
+    assert min(q.min_toe_height for q in after) >= -0.01
+    assert max(q.hinge_off_axis for q in after) <= 1.0

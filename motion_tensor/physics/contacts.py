@@ -11,17 +11,23 @@ looser :data:`RELEASE_HEIGHT` and :data:`RELEASE_SPEED`.  The floor is the
 clip's typical lowest foot point (the 5th percentile over frames), as for
 :func:`~.features.flight_phases`.
 
-:func:`foot_skate` is the mean horizontal speed, during contact, of the point
-each foot stands on (the foot point lowest in most of the contact's frames).
-:func:`fix_foot_skate` holds that point where the foot landed: the ankle is
-moved by the point's drift, faded in and out over :data:`BLEND_SECONDS` around
-each contact; the body follows the mean shift of the held feet (a body
-drifting over planted feet is pulled back rather than the legs stretched; a
-free foot moves with it in the air, not near the floor); the hip, knee and ankle joints turn by analytic
-two-bone IK (the knee stays in the leg's own bending plane), and where a leg
-still cannot reach, the root is lowered just enough.  Only the hip, knee and
-ankle rotations and the root translation change; the feet keep their world
-orientation and the upper body its joint rotations.
+:func:`foot_skate` is the mean horizontal speed, during given contacts, of the
+point each foot stands on (the foot point lowest in most of the contact's
+frames): a measure against contacts.  What an animator sees is measured
+without them by :func:`motion_tensor.quality.motion_quality` (the toe speed
+near the floor, the lowest toe, knees off their hinge).
+
+:func:`fix_foot_skate` finds the contacts on the motion itself (the caller's,
+e.g. a synthesis's source cells, add frames where the foot is low and slow
+enough to stand), holds each planted foot at its place with its lowest point
+on the floor, lifts feet that would end below the floor and stepping feet
+clear of it, and solves the legs by two-bone IK whose knee turns about its
+hinge when it has one rotation channel (never past straight).  The root keeps
+its path across the floor: held feet never pull the body back; where a leg
+cannot reach, the body sinks a little, then the foot is released smoothly.
+Every correction fades in and out over :data:`BLEND_SECONDS`.  Only the hip,
+knee and ankle rotations and the root translation change; the feet keep their
+world orientation and the upper body its joint rotations.
 
 A synthesized motion skates because averaging clips averages their foot
 paths; its contacts come from the clips it mixes: :func:`cell_contacts` finds
@@ -43,6 +49,7 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from ..errors import MotionTensorError
 from ..rotations import quat_apply, quat_conjugate, quat_multiply, quat_normalize
@@ -51,7 +58,7 @@ from .anthropometry import segment_map
 from .landmarks import find_landmarks
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED",
-           "BLEND_SECONDS", "CATCH_UP_SPEED", "foot_contacts", "foot_skate", "fix_foot_skate",
+           "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "foot_contacts", "foot_skate", "fix_foot_skate",
            "cell_contacts", "blended_contacts"]
 
 #: A contact starts below this height above the floor (m) ...
@@ -68,6 +75,17 @@ MIN_CONTACT = 0.05
 BLEND_SECONDS = 0.1
 #: ... or longer where a foot would catch up with its own path faster than this (m/s).
 CATCH_UP_SPEED = 0.5
+#: Where a leg cannot reach its held foot, the body sinks by at most this share of the leg's
+#: length; beyond it the foot is released.
+MAX_DROP = 0.1
+#: A foot low between two contacts for less than this (s) stays planted: too short for a step.
+MIN_SWING = 0.2
+#: A foot in the air clears the floor by at least this much (m), so a free foot never
+#: drags along it.
+CLEARANCE = CONTACT_HEIGHT
+#: Beyond this share of its length (or its own extension, if more) a leg reaches a held
+#: foot ever more softly (see ``_soft_reach``).
+SOFT_REACH = 0.9
 
 _SIDES = ("left", "right")
 
@@ -271,40 +289,100 @@ def foot_skate(motion: Motion, contacts: np.ndarray | None = None) -> float:
     return float(slides.mean() * motion.fps) if slides.size else 0.0
 
 
-def _pinning_offsets(feet: _Feet, contacts: np.ndarray, fps: float
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """``(2, F, 3)`` horizontal shifts holding each contact point where the foot landed,
-    and ``(2, F)`` how firmly each foot is held (1 in contact, fading to 0 around it).
+def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: float) -> np.ndarray:
+    """``(2, F)`` bool: the contacts the fix holds, found on the motion itself.
 
-    Within a contact the shift cancels the drift of the point the foot stands on
-    (:func:`_contact_points`) from its landing place (its mean position over the
-    first blend frames).  Around each contact the shift at its ends fades linearly
-    to zero over the blend frames, or slower where the foot would otherwise catch
-    up faster than :data:`CATCH_UP_SPEED`, though never past the foot's neighbouring
-    contacts.
+    Heights count from the floor, or from the motion's own typical lowest foot point
+    where that is higher (a rig whose feet hover, e.g. a retarget onto longer feet, still
+    stands).  A contact starts where the foot is low and slow (:func:`foot_contacts`'s
+    thresholds) or where ``given`` (the source's contacts) says so and the foot is within
+    the looser release thresholds; it lasts while those hold.  A foot that travels is
+    free whatever ``given`` says.
+    """
+    typical = np.percentile(heights.min(axis=(0, 2)), 5) if heights.size else 0.0
+    relative = heights - max(0.0, typical)
+    height = relative.min(axis=-1)
+    speed = _touching_speed(feet, relative, fps)
+    strict = (height < CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
+    loose = (height < RELEASE_HEIGHT) & (speed < RELEASE_SPEED)
+    if given is not None:
+        strict |= given.T & loose
+    min_frames = max(1, int(round(MIN_CONTACT * fps)))
+    planted = np.stack([_hysteresis(strict[s], loose[s], min_frames) for s in range(2)])
+    # A foot that stays low between two contacts for a moment has not stepped: held on.
+    gap = int(round(MIN_SWING * fps))
+    for side in range(2):
+        runs = _runs(planted[side])
+        for (_, stop), (start, _) in zip(runs[:-1], runs[1:]):
+            if start - stop < gap and np.all(height[side, stop:start] < RELEASE_HEIGHT):
+                planted[side, stop:start] = True
+    return planted
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: float
+                  ) -> np.ndarray:
+    """``(2, F, 3)`` world shifts of each foot: held where it landed while planted.
+
+    Within a contact the shift holds the point the foot stands on
+    (:func:`_contact_points`) at its mean place over the contact (a blend's foot drifts
+    between its clips' places: the mean halves the stretch of the leg) and puts the
+    foot's lowest point on the floor, so that a rolling foot keeps its roll.  Between two contacts of a foot the shift goes over
+    smoothly from the one's last value to the other's first, while the foot is in the
+    air; before the first and after the last it fades out over :data:`BLEND_SECONDS`,
+    or slower where the foot would catch up faster than :data:`CATCH_UP_SPEED`.
     """
     n_frames = feet.points.shape[1]
     blend = max(1, int(round(BLEND_SECONDS * fps)))
     offsets = np.zeros((2, n_frames, 3))
-    held = contacts.T.astype(float)
+    contacts = planted.T
     for side, runs in enumerate(_contact_points(feet, contacts)):
-        for k, (start, stop, point) in enumerate(runs):
+        for start, stop, point in runs:
             track = _horizontal(feet, feet.points[side, start:stop, point])
-            shift = track[:blend].mean(axis=0) - track
-            offsets[side, start:stop] += shift
-            previous_stop = runs[k - 1][1] if k else 0
-            next_start = runs[k + 1][0] if k + 1 < len(runs) else n_frames
-            for value, room, step in ((shift[0], start - previous_stop, -1),
-                                      (shift[-1], next_start - stop, 1)):
-                wanted = int(np.ceil(np.linalg.norm(value) * fps / CATCH_UP_SPEED))
-                length = min(max(blend, wanted), room)
-                if length <= 0:
-                    continue
-                ramp = 1.0 - np.arange(1, length + 1) / (length + 1)
-                frames = (start - 1 - np.arange(length)) if step < 0 else stop + np.arange(length)
-                offsets[side, frames] += ramp[:, None] * value
-                held[side, frames] = np.maximum(held[side, frames], ramp)
-    return offsets, held
+            offsets[side, start:stop] = track.mean(axis=0) - track
+            offsets[side, start:stop, feet.up] = -heights[side, start:stop].min(axis=-1)
+        for (_, stop, _), (start, _, _) in zip(runs[:-1], runs[1:]):
+            if start > stop:
+                u = _smoothstep((np.arange(stop, start) - (stop - 1)) / (start - stop + 1.0))
+                offsets[side, stop:start] = ((1.0 - u)[:, None] * offsets[side, stop - 1]
+                                             + u[:, None] * offsets[side, start])
+        if not runs:
+            continue
+        for edge, room, step in ((runs[0][0], runs[0][0], -1),
+                                 (runs[-1][1] - 1, n_frames - runs[-1][1], 1)):
+            value = offsets[side, edge].copy()
+            wanted = int(np.ceil(np.linalg.norm(value) * fps / CATCH_UP_SPEED))
+            length = min(max(blend, wanted), room)
+            if length <= 0:
+                continue
+            fade = 1.0 - _smoothstep(np.arange(1, length + 1) / (length + 1.0))
+            offsets[side, edge + step * np.arange(1, length + 1)] = fade[:, None] * value
+    return offsets
+
+
+def _envelope_above(values: np.ndarray, radius: int) -> np.ndarray:
+    """A smooth curve never below ``values`` (along the last axis): the running maximum
+    over ``radius`` frames either side, then its running mean over as many."""
+    if radius < 1:
+        return values
+    size = 2 * radius + 1
+    return uniform_filter1d(maximum_filter1d(values, size, axis=-1, mode="nearest"), size,
+                            axis=-1, mode="nearest")
+
+
+def _envelope_below(values: np.ndarray, radius: int) -> np.ndarray:
+    return -_envelope_above(-values, radius)
+
+
+def _common_part(values: np.ndarray) -> np.ndarray:
+    """Per frame, the shift both feet share (``(2, F)`` -> ``(F,)``): the smaller one where
+    both go the same way, else 0."""
+    same = np.sign(values[0]) == np.sign(values[1])
+    smaller = np.where(np.abs(values[0]) < np.abs(values[1]), values[0], values[1])
+    return np.where(same, smaller, 0.0)
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -315,15 +393,97 @@ def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                                           np.cross(a, b)], axis=-1))
 
 
-def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None) -> Motion:
-    """The motion with each foot held where it landed during its contacts.
+def _about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotations by ``angle`` (radians) about unit ``axis``."""
+    return np.concatenate([np.cos(angle / 2)[..., None], np.sin(angle / 2)[..., None] * axis],
+                          axis=-1)
+
+
+def _hinge_knees(skel: Skeleton, legs: np.ndarray) -> dict[int, tuple]:
+    """Per knee with exactly one rotation channel: its axis in its parent's frame and the
+    sign turning a rotation about it into flexion (the shin moves backwards in the rest
+    pose, forwards being ``left x up``, as :func:`motion_tensor.quality.motion_quality`
+    measures it)."""
+    rest = skel.rest_positions()
+    up = np.eye(3)["xyz".index(skel.up_axis)]
+    forward = np.cross(rest[legs[0, 0]] - rest[legs[1, 0]], up)
+    hinges = {}
+    for knee, ankle in legs[:, 1:]:
+        channels = skel.rotation_channels(int(knee))
+        if len(channels) != 1:
+            continue
+        axis = quat_apply(skel.axis_rotations[knee], np.eye(3)["XYZ".index(channels[0][0])])
+        along = np.cross(axis, rest[ankle] - rest[knee]) @ forward
+        hinges[int(knee)] = (axis, -1.0 if along > 0 else 1.0)
+    return hinges
+
+
+def _knee_turn(u, v, goal, axis, flexion_now, flexion_sign):
+    """``(F,)`` angles (radians) to turn the shank ``v`` about ``axis`` (unit, world) at
+    the knee so that the ankle ends ``|goal|`` from the hip (``u``: hip to knee), on the
+    side of the straight leg the knee bends to now, and no flexion below 0 for a hinge
+    (``flexion_now`` radians, ``flexion_sign``; None for other knees)."""
+    along = np.sum(v * axis, -1, keepdims=True) * axis
+    across = v - along
+    p = np.sum(u * across, -1)
+    q = np.sum(u * np.cross(axis, v), -1)
+    c0 = np.sum(u * along, -1)
+    wanted = 0.5 * (np.sum(goal * goal, -1) - np.sum(u * u, -1) - np.sum(v * v, -1))
+    radius = np.maximum(np.hypot(p, q), 1e-12)
+    straight = np.arctan2(q, p)             # the turn giving the straightest leg
+    beta = np.arccos(np.clip((wanted - c0) / radius, -1.0, 1.0))
+    if flexion_sign is None:
+        side = np.where(straight > 0, -1.0, 1.0)
+        return straight + side * beta
+    candidates = np.stack([straight + beta, straight - beta])
+    candidates = (candidates + np.pi) % (2 * np.pi) - np.pi
+    flexion = flexion_sign * ((flexion_now + candidates + np.pi) % (2 * np.pi) - np.pi)
+    valid = flexion >= 0.0
+    pick = np.where(valid[0] & (~valid[1] | (np.abs(candidates[0]) <= np.abs(candidates[1]))),
+                    0, 1)
+    turn = np.take_along_axis(candidates, pick[None], axis=0)[0]
+    # Where neither bends the right way, the straightest leg the hinge allows.
+    return np.where(valid.any(axis=0), turn, -flexion_now)
+
+
+def _soft_reach(goal: np.ndarray, own: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Hip-to-ankle vectors ``goal`` shortened where they would stretch the leg past its own
+    extension ``|own|`` and near its length ``reach``: the extension beyond ``max(|own|,
+    SOFT_REACH * reach)`` approaches ``reach`` exponentially, so that the knee never snaps
+    straight (a two-bone knee turns ever faster as the leg straightens)."""
+    distance = np.linalg.norm(goal, axis=-1)
+    base = np.maximum(np.linalg.norm(own, axis=-1), SOFT_REACH * reach)
+    room = np.maximum(reach - base, 1e-12)
+    excess = np.maximum(distance - base, 0.0)
+    soft = np.where(distance > base, base + room * -np.expm1(-excess / room), distance)
+    soft = np.minimum(soft, reach)
+    return goal * (soft / np.maximum(distance, 1e-12))[..., None]
+
+
+def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
+                   floor: float = 0.0) -> Motion:
+    """The motion with each foot held where it lands and never below the floor.
+
+    Contacts are found on the motion itself (low and slow feet, with hysteresis); the
+    caller's ``contacts`` (e.g. :func:`blended_contacts` of a synthesis's source
+    clips) add frames where the foot is low and slow enough to stand, never where it
+    travels.  A planted foot is held where it landed with its lowest point on the
+    floor and keeps its world orientation (heel and toe roll); between its contacts
+    the shift goes over smoothly while the foot is in the air.  No foot point ends
+    below ``floor``: feet are lifted, smoothly.  The root keeps its path across the
+    floor; it moves up or down only by what both feet share and where a leg cannot
+    reach its foot.  Where even then a leg cannot reach, its foot is released
+    smoothly towards its own path.  The legs are solved by analytic two-bone IK: the
+    knee turns about its hinge axis when it has one rotation channel (never past
+    straight), else in the leg's own plane; the hip takes the rest.
 
     Parameters
     ----------
     motion : Motion
     contacts : array_like of bool, shape (F, 2), optional
-        Left and right contacts; default :func:`foot_contacts` of the motion.  For a
-        synthesized motion pass :func:`blended_contacts` of its source clips.
+        Left and right contacts of the motion's source.
+    floor : float
+        Height of the floor along the skeleton's up axis (m).
 
     Returns
     -------
@@ -331,68 +491,102 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None) -> Motion
         Hip, knee and ankle rotations and the root translation changed; everything
         else as in ``motion`` (``metadata["foot_skate_fixed"]`` is True).
     """
-    contacts = _checked_contacts(motion, contacts)
+    given = None if contacts is None else _checked_contacts(motion, contacts)
     skel = motion.skeleton
+    fps = motion.fps
     feet = _feet(motion)
-    offsets, held = _pinning_offsets(feet, contacts, motion.fps)
     up = np.zeros(3)
     up[feet.up] = 1.0
-    hips, knees, ankles = (feet.leg_points[:, :, k] for k in range(3))  # (F, 2, 3) each
-    # The body follows the held feet (their mean shift), so that feet held against a
-    # drifting body pull the body back instead of stretching the legs.  A free foot moves
-    # with the body in the air but stays on its path near the floor, where being dragged
-    # along would be a skate of its own.
-    follow = np.sum(held[..., None] * offsets, axis=0) / np.maximum(held.sum(axis=0), 1.0)[:, None]
-    lift = np.clip(_heights(feet).min(axis=-1) / RELEASE_HEIGHT, 0.0, 1.0)
-    free = (1.0 - held) * lift
-    goals = ankles + (held[..., None] * offsets + free[..., None] * follow).transpose(1, 0, 2)
-    thigh = np.linalg.norm(knees - hips, axis=-1)
-    shank = np.linalg.norm(ankles - knees, axis=-1)
-    bend = knees - hips  # the leg's own bending plane
-    hips = hips + follow[:, None]
-    reach = (thigh + shank) * (1.0 - 1e-6)
+    heights = feet.points[..., feet.up] - floor                      # (2, F, P)
+    blend = max(1, int(round(BLEND_SECONDS * fps)))
+    planted = _planted(feet, heights, given, fps)
+    offsets = _foot_offsets(feet, heights, planted, fps)
+    # No foot point below the floor, wherever the shift left one.
+    lowest = heights.min(axis=-1) + offsets[..., feet.up]
+    offsets[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
+    # A foot stepping (travelling between its contacts) clears the floor; it is lifted
+    # ahead of its take-off and lowered smoothly before it lands.  A foot that never stands
+    # is not lifted off the floor: it glides, and the measures say so.
+    lowest = heights.min(axis=-1) + offsets[..., feet.up]
+    stepping = (~planted & (_touching_speed(feet, heights, fps) > CONTACT_SPEED)
+                & planted.any(axis=1, keepdims=True))
+    offsets[..., feet.up] += _envelope_above(
+        np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)
 
-    # Lower the root by s where a leg cannot reach its goal: (r_up + s)^2 + |r_h|^2 <= reach^2.
-    r = goals - hips
+    hips, knees, ankles = (feet.leg_points[:, :, k].transpose(1, 0, 2) for k in range(3))
+    thigh = knees - hips                                              # (2, F, 3)
+    shank = ankles - knees
+    reach = (np.linalg.norm(thigh, axis=-1) + np.linalg.norm(shank, axis=-1)) * (1.0 - 1e-6)
+    # The body rises or sinks by what both feet share ...
+    body = _common_part(offsets[..., feet.up])
+    # ... and sinks further where a leg could not reach its foot otherwise:
+    # (r_up + s)^2 + |r_h|^2 <= reach^2.
+    goals = ankles + offsets
+    r = goals - hips - body[:, None] * up
     r_up = r @ up
     r_h2 = np.maximum(np.sum(r * r, -1) - r_up ** 2, 0.0)
     drop = np.maximum(0.0, -r_up - np.sqrt(np.maximum(reach ** 2 - r_h2, 0.0)))
-    drop = np.where(r_h2 < reach ** 2, drop, 0.0)  # out of horizontal reach: drop is no help
-    drop = drop.max(axis=1)
-    hips = hips - drop[:, None, None] * up
-    r = goals - hips
+    drop = np.where(r_h2 < reach ** 2, np.minimum(drop, MAX_DROP * reach), 0.0).max(axis=0)
+    body -= _envelope_above(drop, blend)
+    hips = hips + body[:, None] * up
+    # Where a leg still cannot reach, its foot goes part of the way back to its own path
+    # (moved with the body): |fallback + k (goal - fallback) - hip| = reach.
+    fallback = ankles + body[:, None] * up
+    towards = goals - fallback
+    start = fallback - hips
+    a = np.maximum(np.sum(towards * towards, -1), 1e-18)
+    b = np.sum(towards * start, -1)
+    c = np.sum(start * start, -1) - reach ** 2
+    share = np.clip((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0, 1.0)
+    share = np.clip(_envelope_below(share, blend), 0.0, 1.0)
+    goals = fallback + share[..., None] * towards
+    goals = hips + _soft_reach(goals - hips, thigh + shank, reach)
+    # Released feet follow their own path: still never below the floor.
+    lowest = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
+    goals[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
 
-    distance = np.linalg.norm(r, axis=-1)
-    length = np.clip(distance, np.abs(thigh - shank) + 1e-9, reach)
-    toward = r / np.maximum(distance, 1e-12)[..., None]
-    toes = feet.points[:, :, -1].transpose(1, 0, 2) - ankles
-    pole = bend - np.sum(bend * toward, -1, keepdims=True) * toward
-    pole += 1e-3 * (toes - np.sum(toes * toward, -1, keepdims=True) * toward)  # straight legs
-    pole /= np.maximum(np.linalg.norm(pole, axis=-1, keepdims=True), 1e-12)
-    cos_hip = np.clip((thigh ** 2 + length ** 2 - shank ** 2) / (2 * thigh * length), -1.0, 1.0)
-    knees_new = hips + thigh[..., None] * (cos_hip[..., None] * toward
-                                           + np.sqrt(1 - cos_hip ** 2)[..., None] * pole)
-    goals_reached = hips + length[..., None] * toward
-
-    turn_thigh = _swing(bend, knees_new - hips)
-    turned_shank = quat_apply(turn_thigh, ankles - knees)
-    turn_shank = quat_multiply(_swing(turned_shank, goals_reached - knees_new), turn_thigh)
+    world, row = _world_rotations(motion, list(feet.legs.ravel()))
+    knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
+    hinges = _hinge_knees(skel, feet.legs)
+    turns = []
+    for side in range(2):
+        knee = int(knee_joints[side])
+        parent_world = world[:, row[skel.parents[knee]]]
+        if knee in hinges:
+            axis_local, sign = hinges[knee]
+            axis = quat_apply(parent_world, axis_local)
+            local = motion.rotations[:, knee]
+            flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
+            flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
+        else:
+            axis = np.cross(thigh[side], shank[side])
+            size = np.linalg.norm(axis, axis=-1, keepdims=True)
+            toes = feet.points[side, :, -1] - ankles[side]
+            straight = np.cross(thigh[side], toes)  # a straight leg bends forwards
+            axis = np.where(size > 1e-6 * reach[side, :, None] ** 2, axis, straight)
+            axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
+            flexion_now, sign = None, None
+        angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
+                           flexion_now, sign)
+        bend = _about(axis, angle)
+        leg = quat_apply(bend, shank[side]) + thigh[side]
+        turns.append((_swing(leg, goals[side] - hips[side]), bend))
 
     chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
-    # Only the legs turn: the world orientations of their joints and their parents are enough.
     world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
-                                  + list(skel.parents[feet.legs[:, 0]]) + list(feet.legs[:, 2]))
+                                  + list(skel.parents[feet.legs[:, 0]]) + list(ankle_joints))
     new_world = world.copy()
-    for side, (thigh_chain, shank_chain) in enumerate(chains):
+    for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
         thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
-        new_world[:, thigh_rows] = quat_multiply(turn_thigh[:, side, None], world[:, thigh_rows])
-        new_world[:, shank_rows] = quat_multiply(turn_shank[:, side, None], world[:, shank_rows])
+        new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
+        new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
+                                                 world[:, shank_rows])
     rotations = motion.rotations.copy()
     for joint in feet.legs.reshape(-1):
         parent = skel.parents[joint]
         rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
                                             new_world[:, row[joint]])
-    root = motion.root_translation + follow - drop[:, None] * up
+    root = motion.root_translation + body[:, None] * up
     return motion.copy(rotations=rotations, root_translation=root,
                        metadata={**motion.metadata, "foot_skate_fixed": True})
 
