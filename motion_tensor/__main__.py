@@ -15,8 +15,10 @@ demo --data DIR --out DIR
     synthetic).  ``scripts/demo.py`` is the Blender half.
 report --data DIR --out DIR [--ratings CSV ...]
     The paper's tables (truncation of every mode and pair, PCA comparison,
-    data-mode curves, timings) for real HDM05 tensors: DIR/report.md and PNG
-    plots (needs matplotlib).  See :mod:`motion_tensor.report`.
+    data-mode curves, timings) for real HDM05 tensors, each comparable row
+    beside the paper's printed figures, with a summary ours ÷ paper:
+    DIR/report.md and PNG plots (needs matplotlib).  See
+    :mod:`motion_tensor.report`.
 ratings CSV [CSV ...] --out DIR [--seen-from-grade N]
     Ratings against E_mot: DIR/ratings.md (a table per rank setting with
     Spearman's rank correlation, the E_mot from which raters see a

@@ -1,6 +1,8 @@
-"""The paper's tables and plots for real HDM05 tensors (Krüger et al. 2008, §4.3-4.6).
+"""The paper's tables and plots for real HDM05 tensors, beside the paper's own numbers.
 
-``python -m motion_tensor report --data DIR --out DIR`` builds the tensors
+Krüger, Tautges, Müller & Weber, "Multi-Mode Tensor Representation of Motion
+Data", JVRB 5(5), 2008, §4.3-4.6.  ``python -m motion_tensor report --data DIR
+--out DIR`` builds the tensors
 
 (i)   grabHighR: actor (5) x repetition (3);
 (ii)  style {grabHighR, depositFloorR} x actor (5) x repetition (3) -- reaching
@@ -11,31 +13,40 @@
 
 and writes ``DIR/report.md`` with
 
-- Tables 1-3: core dimension, core entries, core %, memory % and E_total
+- per tensor, core dimension, core entries, core %, memory % and E_total
   (HOSVD and HOOI) when truncating each mode and pairs of modes, in the data
-  layout (Table 1) and the frame x DOF layout (technical modes: Table 2;
-  natural modes: Table 3), with the paper's setting and its memory % on the
-  paper's tensor beside the rows at the paper's own settings;
+  layout and the frame x DOF layout (technical and natural modes); every row
+  at a setting of the paper's Tables 1-2 carries that row's setting, printed
+  memory %, E_total and visual rating (:mod:`motion_tensor.report.paper`, the
+  paper's figures kept as reference data) and the memory % the formula gives
+  on the paper's tensor;
+- a summary, ours ÷ paper per comparable setting, with the paper's raw cosine
+  warping and with the default unit-scaled one, and why a ratio is far off;
 - the PCA comparison of Fig. 6: multi-mode truncation against PCA components
   (centred and uncentred) at equal memory budgets, with the measured proof
   that DOF-only truncation equals uncentred PCA, the quaternion against the
   Euler representation (§4.4), and, as the paper ran it, the Euler
   representation at equal numbers of components;
 - Fig. 5: E_total against the data-mode rank per class;
-- Table 4: timings of tensor construction, HOSVD, PCA and reconstruction;
+- Table 4: timings of tensor construction, HOSVD, PCA and reconstruction, and
+  PCA and N-mode SVD at the paper's sizes beside its times;
+- with ratings CSVs, their analysis, its visibility threshold beside the
+  paper's,
 
 plus PNG plots (matplotlib, a report dependency only, not needed in Blender).
 
-Every tensor uses the quaternion representation at 30 Hz, aligned by the
-paper's preprocessing (orientation filter, multiscale DTW on the physics
-features the paper chooses for the class, ``features="auto"``, on the
-paper's cosine of the raw vectors for its presets, ``group_size="auto"``; root
-normalisation: the first frame facing +x) to its first clip.  Actors with fewer
-takes than a tensor needs are left out, and the report says so.
+Every tensor of the tables uses the quaternion representation at 30 Hz,
+aligned by the paper's preprocessing (orientation filter, multiscale DTW on the
+physics features the paper chooses for the class, ``features="auto"``, on the
+paper's cosine of the raw vectors, ``group_size=None``, not the library's
+default unit-scaled 3-vectors; root normalisation: the first frame facing +x)
+to its first clip.  Actors with fewer takes than a tensor needs are left out,
+and the report says so.
 """
 
 from __future__ import annotations
 
+import inspect
 import io
 import itertools
 import statistics
@@ -46,31 +57,31 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MotionTensorError
-from .files import atomic_write
-from .formats import load_many
-from .ratings import analyse_ratings, read_ratings_csv, write_ratings_analysis
-from .skeleton import Motion
-from .tensor.build import MotionTensor, build_tensor
-from .tensor.decomposition import hosvd
-from .tensor.metrics import (euler_error, pca_baseline, pca_curve, pca_memory_percent,
+from ..errors import MotionTensorError
+from ..files import atomic_write
+from ..formats import load_many
+from ..ratings import analyse_ratings, read_ratings_csv, write_ratings_analysis
+from ..skeleton import Motion
+from ..tensor.build import MotionTensor, build_tensor
+from ..tensor.decomposition import hosvd
+from ..tensor.metrics import (euler_error, pca_baseline, pca_curve, pca_memory_percent,
                              pca_reconstructions)
-from .tensor.model import MotionModel
+from ..tensor.model import MotionModel
+from .paper import (BELOW_GOOD_GRADE, PAPER_CITATION, PAPER_TENSORS, WALK_FRAME_DOF_ROWS_SHAPE, PaperRow,
+                    paper_counterpart, paper_rows, paper_settings, paper_table4, paper_visibility_thresholds)
 
 __all__ = ["TensorSpec", "REPORT_TENSORS", "FIG5_CLASSES", "class_clips", "truncation_rows",
            "pca_comparison", "representation_rows", "equal_component_rows", "data_mode_curve",
-           "timings", "write_report", "paper_notes", "paper_counterpart", "PAPER_FRAME_DOF_SHAPE",
-           "PAPER_DATA_SHAPE", "PAPER_DOF_RANKS", "PAPER_DATA_RANK"]
+           "timings", "paper_size_timings", "write_report", "paper_notes", "paper_counterpart",
+           "comparison_rows", "PAPER_TENSORS", "paper_rows"]
 
 TECHNICAL_FRACTIONS = (0.75, 0.5, 0.25, 0.1)
-#: The paper's tensors (see :func:`paper_notes`): 95 frames x 119 DOFs x 5 actors x 4 styles x
-#: 3 repetitions, and in the data layout 7140 = 60 frames x 119 DOFs.
-PAPER_FRAME_DOF_SHAPE = (95, 119, 5, 4, 3)
-PAPER_DATA_SHAPE = (7140, 5, 4, 3)
-#: Table 2's DOF-mode ranks.
-PAPER_DOF_RANKS = (61, 41, 31, 21, 11, 1)
-#: Table 1's data-mode rank of the row "285 600 / 66.667 %" (core 40 x 5 x 4 x 3), of 60 motions.
-PAPER_DATA_RANK = 40
+#: The paper's warping cost (the cosine of the raw feature vectors), which the tables use, and the
+#: library's default (unit-scaled 3-vectors), which the summary sets beside it.
+PAPER_GROUP_SIZE = None
+DEFAULT_GROUP_SIZE = 3
+#: Ours ÷ paper outside this band gets a sentence saying why.
+RATIO_BAND = (0.8, 1.25)
 HOOI_SWEEPS = 10
 FIG5_CLASSES = ("depositFloorR", "elbowToKnee1RepsLelbowStart", "grabHighR", "hopBothLegs1hops",
                 "jogLeftCircle4StepsRstart", "lieDownFloor", "rotateArmsBothBackward1Reps",
@@ -87,55 +98,75 @@ class TensorSpec:
     n_actors: int | None = None
     n_repetitions: int = 3
     notes: list[str] = field(default_factory=list)
+    #: The class of the paper's tensor it stands for ("walk": Table 1, "grab": Table 2).
+    paper_class: str | None = None
 
 
 REPORT_TENSORS = (
-    TensorSpec("grab", "(i) grabHighR: actor x repetition", ("grabHighR",)),
+    TensorSpec("grab", "(i) grabHighR: actor x repetition", ("grabHighR",), paper_class="grab"),
     TensorSpec("grab_deposit", "(ii) style {grabHighR, depositFloorR} x actor x repetition",
-               ("grabHighR", "depositFloorR")),
-    TensorSpec("hop", "(iii) hopBothLegs1hops: actor x repetition", ("hopBothLegs1hops",)),
+               ("grabHighR", "depositFloorR"), paper_class="grab"),
+    TensorSpec("hop", "(iii) hopBothLegs1hops: actor x repetition", ("hopBothLegs1hops",),
+               paper_class="walk"),
     TensorSpec("jog", "(iii) jogLeftCircle4StepsRstart: actor x repetition",
-               ("jogLeftCircle4StepsRstart",)),
+               ("jogLeftCircle4StepsRstart",), paper_class="walk"),
 )
 
 
 def paper_notes() -> list[str]:
-    """What each of the report's tensors stands in for, and the paper's own inconsistencies the
-    report relies on, with the figures computed here."""
-    from .tensor.metrics import memory_percent
+    """The report's section on the paper's tensors, what ours stand in for, how rows are paired with
+    the paper's and the paper's own slips, with the figures the memory formula gives."""
+    from ..tensor.metrics import memory_percent
+    walk, grab, cartwheel = (PAPER_TENSORS[t] for t in (1, 2, 3))
+    shape = " x ".join
+    repetition = next(r for r in paper_rows() if r.table == 1 and r.truncated == "repetition")
+    first_grab = next(r for r in paper_rows() if r.table == 2)
     return [
         "## Our tensors and the paper's", "",
-        "The paper's tensors hold 5 actors x 4 styles x 3 repetitions (60 motions; Table 1: "
-        "n = 60 · 119 = 7140 in the data layout, 95 x 119 frames x DOFs otherwise) of walking, "
-        "grabbing and cartwheel classes. The HDM05 clips here have no walking, cartwheel or "
-        "grab-low/middle clips, so:",
-        "- (i) grabHighR, actor x repetition, stands in for one style of the paper's grabbing "
-        "tensor;",
-        "- (ii) {grabHighR, depositFloorR} x actor x repetition stands in for the paper's "
-        "grabbing tensor with its styles (2 styles, reaching high and low, instead of 4);",
-        "- (iii) hopBothLegs1hops and jogLeftCircle4StepsRstart stand in for the walking tensor "
-        "(locomotion, aligned on the feet as the paper aligns walking);",
-        "- the cartwheel tensor has no counterpart.", "",
-        "The \"paper\" columns of Tables 1-3 give, for each row at one of the paper's own "
-        "settings, the paper's table and setting and the memory % that setting has on the "
-        "paper's tensor by the formula above (Tables 2 and 3: 95 x 119 x 5 x 4 x 3; Table 1: "
-        "7140 x 5 x 4 x 3): Table 2's DOF ranks 61, 41, 31, 21, 11 and 1; Table 1's data-mode "
-        f"rank {PAPER_DATA_RANK} of 60 motions, beside our row at the same fraction of our "
-        "motions; the natural modes at the same rank (ours have at most as many values as the "
-        "paper's 5 actors, 4 styles, 3 repetitions). The paper's E_total values are marked n/a: "
-        "the copies of the paper available to this report (the JVRB page, vdocuments.us and "
-        "the Nemotron-CC-Math excerpts) hold only its opening pages, not the rows of its "
-        "tables.", "",
-        "Inconsistencies of the paper this report works around:",
-        "- Table 1's data-layout rows use f = 60 frames (7140 = 60 x 119 DOFs: full rank "
-        f"{memory_percent((7140, 5, 4, 3), (60, 5, 4, 3)):.3f} %), but its frame x DOF memory "
-        "figures only come out with f = 95, not the text's 60: core 26 x 91 x 5 x 4 x 3 of "
-        f"95 x 119 x 5 x 4 x 3 is {memory_percent((95, 119, 5, 4, 3), (26, 91, 5, 4, 3)):.4f} %, of "
-        f"60 x 119 x 5 x 4 x 3 it would be {memory_percent((60, 119, 5, 4, 3), (26, 91, 5, 4, 3)):.4f} %.",
-        "- Table 1's row \"285 600 / 66.667 %\" is a typo: the core 40 x 5 x 4 x 3 has "
-        f"{40 * 5 * 4 * 3} entries, {100 * 40 * 5 * 4 * 3 / (7140 * 60):.4f} % of the 7140 x 60 "
-        "= 428 400 entries (285 600 = 40 x 7140 and 66.667 % = 40 / 60 count the data-mode "
-        "factor instead).", ""]
+        f"The paper's figures ({PAPER_CITATION}) are its Tables 1-4 as printed, kept with this "
+        "package as reference data (`motion_tensor/report/paper_tables.tsv`, `paper_table4.tsv`). "
+        "Its tensors hold 5 actors x styles x 3 repetitions at 30 Hz, 119 quaternion DOFs:",
+        f"- Table 1, walk (4 styles): {shape(map(str, walk.frame_dof))} (frame x DOF x actor x style x "
+        f"repetition), {shape(map(str, walk.data))} in the data layout (60 motions);",
+        f"- Table 2, grab (3 heights): {shape(map(str, grab.frame_dof))}, {shape(map(str, grab.data))} "
+        "in the data layout (45 motions);",
+        f"- Table 3, cartwheel (1 style, 4 actors): {shape(map(str, cartwheel.data))} in the data "
+        "layout; no tensor here stands for it.", "",
+        "The HDM05 clips here have no walking, cartwheel or grab-low/middle clips, so:",
+        "- (i) grabHighR, actor x repetition, and (ii) {grabHighR, depositFloorR} x actor x "
+        "repetition (2 styles, reaching high and low, instead of 3 heights) stand for Table 2's "
+        "grab tensor;",
+        "- (iii) hopBothLegs1hops and jogLeftCircle4StepsRstart stand for Table 1's walk tensor "
+        "(locomotion, aligned on the feet as the paper aligns walking).", "",
+        "A row of ours carries the paper's when it truncates the same mode(s): to the same rank "
+        "where our mode has the paper's full rank (the DOF mode, 119, and the natural modes of the "
+        "same size), to the same fraction of the full rank, rounded, where it has another (the data "
+        "mode: our motions against the paper's 60 or 45; the frame mode: our frames against 95; "
+        "natural modes with fewer values); the full-rank data-layout row stands for the paper's "
+        "data mode at its number of motions. The table of the class the tensor stands for comes "
+        "first; the other fills in what it lacks (Table 2 has the only DOF-only rows, Table 1 the "
+        "only natural-mode and frame+dof rows). The paper's natural-mode rows are in its data "
+        "layout, so they sit beside our data-layout rows; truncating a natural mode gives the same "
+        "reconstruction in both layouts (the same projection of the same numbers). \"paper: memory "
+        "%\", \"E_total\" and \"rating\" are printed as the paper prints them; \"formula on "
+        "the paper's tensor\" is 100 (Π rᵢ + Σ nᵢ rᵢ) / Π nᵢ on the paper's tensor and core and checks "
+        "the printed memory %.", "",
+        "The paper's slips (its figures are kept as printed):",
+        f"- Table 1's frame x DOF rows fit {shape(map(str, WALK_FRAME_DOF_ROWS_SHAPE))}, not the text's "
+        "60 frames: core 26 x 91 x 5 x 4 x 3 is "
+        f"{memory_percent(WALK_FRAME_DOF_ROWS_SHAPE, (26, 91, 5, 4, 3)):.4f} % of it (printed 22.8968 %), "
+        f"{memory_percent(walk.frame_dof, (26, 91, 5, 4, 3)):.4f} % of {shape(map(str, walk.frame_dof))}; "
+        "their frame fractions here are of 95.",
+        f"- Table 1's repetition rows print the cores {repetition.core_dims.replace('x', ' x ')} and "
+        f"x 1 with memory {repetition.memory_percent} % and 100.2904 %, which fit those cores of "
+        f"{shape(map(str, walk.data))} (the formula: {repetition.formula_memory_percent():.4f} %); "
+        f"their entries and core % ({int(repetition.core_entries):,} / {repetition.core_percent} %, "
+        "142,800 / 33.333 %) are those of 7140 x 5 x 4 x 2 and x 1, the tensor with a repetition "
+        f"fewer, not of the core ({int(np.prod(repetition.core)):,} entries).",
+        f"- Table 2's first row prints its memory as \"{first_grab.memory_percent} %\"; the formula "
+        f"gives {first_grab.formula_memory_percent():,.1f} % for the full-rank core of "
+        f"{shape(map(str, grab.data))} (its 8449 x 8449 data factor; Table 1's first row, 12000 %, "
+        "fits the same way): the \".\" reads as a thousands separator.", ""]
 
 
 def class_clips(data: Path, classes, n_actors: int | None = None, n_repetitions: int = 3,
@@ -169,66 +200,12 @@ def class_clips(data: Path, classes, n_actors: int | None = None, n_repetitions:
             if m.labels["repetition"] <= n_repetitions]
 
 
-def _paper_data_rank(size: int) -> int:
-    """The data-mode rank at the fraction of the motions Table 1's rank 40 keeps of its 60."""
-    return max(1, round(PAPER_DATA_RANK * size / (PAPER_DATA_SHAPE[0] // PAPER_FRAME_DOF_SHAPE[1])))
-
-
 def _levels(mode: str, size: int) -> list[int]:
-    """Truncation ranks of a mode for the tables: fractions of technical modes and the paper's
-    ranks (Table 2's DOF ranks, Table 1's data-mode fraction), n-1..1 of natural ones."""
+    """Truncation ranks of a mode for the tables: fractions of technical modes, n-1..1 of natural
+    ones (the paper's settings are added by :func:`truncation_rows`)."""
     if mode in ("frame", "dof", "data"):
-        levels = {max(1, round(f * size)) for f in TECHNICAL_FRACTIONS}
-        if mode == "dof":
-            levels |= {r for r in PAPER_DOF_RANKS if r < size}
-        elif mode == "data":
-            levels.add(_paper_data_rank(size))
-        return sorted(levels - {size}, reverse=True)
+        return sorted({max(1, round(f * size)) for f in TECHNICAL_FRACTIONS} - {size}, reverse=True)
     return list(range(size - 1, 0, -1))
-
-
-def paper_counterpart(layout: str, ranks: dict[str, int], full: dict[str, int]) -> tuple[str, float] | None:
-    """The paper's setting for a one-mode truncation of ours, and its memory % on the paper's tensor.
-
-    Parameters
-    ----------
-    layout : {"frame_dof", "data"}
-        The layout of our tensor.
-    ranks : dict
-        The truncated mode and its rank (one mode; other settings have no counterpart).
-    full : dict
-        Our tensor's full ranks per mode.
-
-    Returns
-    -------
-    (str, float) or None
-        The paper's table and setting, e.g. ``"Table 2: dof 61"``, and the
-        memory % (:func:`~motion_tensor.tensor.metrics.memory_percent`) of
-        that setting on :data:`PAPER_FRAME_DOF_SHAPE` (Tables 2 and 3) or
-        :data:`PAPER_DATA_SHAPE` (Table 1); None when the row has no
-        counterpart: DOF ranks other than Table 2's, data ranks other than
-        Table 1's fraction, natural modes the paper's tensor has no rank of.
-    """
-    from .tensor.metrics import memory_percent
-    if len(ranks) != 1:
-        return None
-    (mode, rank), = ranks.items()
-    if layout == "data":
-        if mode != "data" or rank != _paper_data_rank(full["data"]):
-            return None
-        core = (PAPER_DATA_RANK,) + PAPER_DATA_SHAPE[1:]
-        motions = PAPER_DATA_SHAPE[0] // PAPER_FRAME_DOF_SHAPE[1]
-        return (f"Table 1: data {PAPER_DATA_RANK} of {motions}",
-                memory_percent(PAPER_DATA_SHAPE, core))
-    paper_modes = dict(zip(("frame", "dof", "actor", "style", "repetition"), PAPER_FRAME_DOF_SHAPE))
-    if mode == "dof" and rank in PAPER_DOF_RANKS:
-        label = f"Table 2: dof {rank}"
-    elif mode in ("actor", "style", "repetition") and rank < paper_modes[mode]:
-        label = f"Table 3: {mode} {rank} of {paper_modes[mode]}"
-    else:
-        return None
-    core = [rank if m == mode else n for m, n in paper_modes.items()]
-    return label, memory_percent(PAPER_FRAME_DOF_SHAPE, core)
 
 
 def _pair_levels(mode: str, size: int) -> list[int]:
@@ -238,19 +215,28 @@ def _pair_levels(mode: str, size: int) -> list[int]:
     return sorted({size - 1, max(1, size // 2)}, reverse=True) if size > 1 else []
 
 
-def truncation_rows(model: MotionModel, modes) -> list[dict]:
+def truncation_rows(model: MotionModel, modes, paper_class: str | None = None) -> list[dict]:
     """Rows of a truncation table: each mode of ``modes`` alone at several ranks, then pairs.
 
+    The ranks are the report's own (fractions of technical modes, every rank
+    of natural ones, two per mode in pairs) and ours at the settings of the
+    paper's Tables 1-2 (:func:`~motion_tensor.report.paper.paper_settings`).
     Each row holds the truncated ranks, core dimension and entries, core %,
     memory %, E_total of the truncated HOSVD and of HOOI at the same ranks,
-    and the paper's counterpart (:func:`paper_counterpart`, or None).
+    and the paper's counterpart (a :class:`~motion_tensor.report.paper.PaperRow`
+    of :func:`~motion_tensor.report.paper.paper_counterpart` for
+    ``paper_class``, or None).
     """
     full = model.full_ranks
+    layout = model.tensor.layout
+    paper = paper_settings(layout, full, modes, paper_class)
     settings = [{}]
     for mode in modes:
-        settings += [{mode: r} for r in _levels(mode, full[mode])]
+        ranks = set(_levels(mode, full[mode])) | {s[mode] for s in paper if list(s) == [mode]}
+        settings += [{mode: r} for r in sorted(ranks, reverse=True)]
     for a, b in itertools.combinations(modes, 2):
         settings += [{a: ra, b: rb} for ra in _pair_levels(a, full[a]) for rb in _pair_levels(b, full[b])]
+    settings += [s for s in paper if len(s) > 1 and s not in settings]
     total = int(np.prod(model.tensor.data.shape))
     rows = []
     for ranks in settings:
@@ -258,13 +244,14 @@ def truncation_rows(model: MotionModel, modes) -> list[dict]:
         hooi = MotionModel(model.tensor, ranks, method="hooi") if ranks else truncated
         core_entries = int(np.prod(truncated.core.shape))
         rows.append({
+            "ranks": dict(ranks),
             "truncated": ", ".join(f"{m} {r}" for m, r in ranks.items()) or "none (full rank)",
             "core": " x ".join(str(r) for r in truncated.core.shape), "entries": core_entries,
             "core_percent": 100.0 * core_entries / total, "memory_percent": truncated.memory_percent(),
             "e_hosvd": truncated.e_total(), "e_hooi": hooi.e_total(),
             "residual_hosvd": float(np.linalg.norm(truncated.reconstruction() - model.tensor.data)),
             "residual_hooi": float(np.linalg.norm(hooi.reconstruction() - model.tensor.data)),
-            "paper": paper_counterpart(model.tensor.layout, ranks, full),
+            "paper": paper_counterpart(layout, ranks, full, paper_class),
         })
     return rows
 
@@ -408,6 +395,168 @@ def timings(tensor: MotionTensor, data_tensor: MotionTensor, build_seconds: floa
     }
 
 
+def _pca_model(matrix: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``k`` principal components of the DOF x (frames·motions) matrix and its coefficients (uncentred)."""
+    components = np.linalg.svd(matrix, full_matrices=False)[0][:, :k]
+    return components, components.T @ matrix
+
+
+def paper_size_timings(repeats: int = 7) -> list[dict]:
+    """Table 4 beside ours: PCA and N-mode SVD at the paper's sizes, measured now.
+
+    The tensor is the synthetic clip set at the paper's Table 4 size, 95
+    frames x 119 quaternion DOFs x 4 actors x 3 styles x 2 repetitions (the
+    times depend on the sizes only).  Per row of Table 4: the paper's
+    seconds and our median wall / CPU seconds of the PCA with as many
+    components as its motion matrix has rows (:func:`_pca_model`) and of the
+    N-mode SVD to its core (:func:`~motion_tensor.tensor.decomposition.hosvd`).
+    """
+    from ..synthetic import synthetic_motions
+    from ..tensor.metrics import _dof_matrix
+    tensor = build_tensor(synthetic_motions(n_actors=4, n_styles=3, n_repetitions=2, n_frames=95),
+                          align=None)
+    matrix = _dof_matrix(tensor)
+    rows = []
+    for paper in paper_table4():
+        k, columns = (int(n) for n in paper["motion_matrix"].split("x"))
+        core = tuple(int(n) for n in paper["core_tensor"].split("x"))
+        if columns != matrix.shape[1] or core[0] != tensor.data.shape[0] or core[2:] != tensor.data.shape[2:]:
+            raise MotionTensorError(f"Table 4 row {paper}: not of the {tensor.data.shape} tensor")
+        rows.append({"paper": paper, "shape": tensor.data.shape,
+                     "pca": median_times(lambda: _pca_model(matrix, k), repeats),
+                     "nmode_svd": median_times(lambda: hosvd(tensor.data, core), repeats)})
+    return rows
+
+
+def _mode_energy_beyond(model: MotionModel, mode: str, rank: int) -> float:
+    """The share of the tensor's energy (squared norm) in the mode's HOSVD components past ``rank``."""
+    axis = model.tensor.modes.index(mode)
+    core = model.truncate({}).core
+    energy = np.sum(core ** 2, axis=tuple(a for a in range(core.ndim) if a != axis))
+    return float(energy[rank:].sum() / energy.sum())
+
+
+def _why(spec: TensorSpec, paper: PaperRow, ranks: dict, full: dict, model: MotionModel, ratio: float) -> str:
+    """One sentence on why ours ÷ the paper's E_total is ``ratio`` (outside :data:`RATIO_BAND`)."""
+    reasons = []
+    styles = {"walk": "4 walking styles", "grab": "3 grab heights"}[paper.motion_class]
+    if spec.paper_class != paper.motion_class:
+        reasons.append(f"other classes ({' and '.join(spec.classes)} against the paper's "
+                       f"{paper.motion_class}, {styles}; the data has no walk or cartwheel clips)")
+    else:
+        reasons.append(f"other classes ({' and '.join(spec.classes)} against the paper's {styles})")
+    motions, paper_motions = model.tensor.n_motions, int(np.prod(PAPER_TENSORS[paper.table].data[1:]))
+    for mode, rank in ranks.items():
+        ours, theirs = full[mode], paper.full[mode]
+        if mode == "data" and ours < theirs:
+            reasons.append(f"fewer motions ({ours} against {theirs}: rank {rank} keeps {rank} basis motions "
+                           f"where the paper's {paper.ranks[mode]} keeps {paper.ranks[mode]})")
+        elif mode == "frame" and ours != theirs:
+            reasons.append(f"other frame counts ({ours} frames against {theirs}: frame rank {rank} "
+                           f"for the paper's {paper.ranks[mode]})")
+        elif mode == "repetition":
+            reasons.append(f"repetitions that differ more (separate HDM05 takes: "
+                           f"{100 * _mode_energy_beyond(model, mode, rank):.2f} % of our tensor's energy "
+                           f"lies in its repetition components past {rank})")
+        elif mode in ("actor", "style") and ours < theirs:
+            reasons.append(f"fewer {mode}s ({ours} against {theirs})")
+    if "data" not in ranks and motions < paper_motions:
+        reasons.append(f"fewer motions ({motions} against {paper_motions}: fewer poses for the same "
+                       "components to carry)")
+    corrected = "repair_glitches" in inspect.signature(build_tensor).parameters
+    if corrected and ratio < 1:
+        reasons.append("the quaternion sign and capture-glitch corrections of issue 21 (\"What the animator "
+                       "sees, part 1\"), which the paper's tensors lack: sign flips and glitches raise "
+                       "E_total at truncated ranks")
+    elif not corrected and ratio > 1:
+        reasons.append("no quaternion sign and capture-glitch corrections yet (issue 21, \"What the animator "
+                       "sees, part 1\"): sign flips and glitches raise our E_total at truncated ranks")
+    direction = "higher" if ratio > 1 else "lower"
+    return f"Ours {direction} ({_ratio_text(ratio)}): " + "; ".join(reasons) + "."
+
+
+def _ratio_text(ratio: float | None) -> str:
+    return "-" if ratio is None else ("∞" if np.isinf(ratio) else f"{ratio:.2f}")
+
+
+#: Below this E_total (°) the paper's four decimals leave no ratio: 0.0001 may be anything from 0.00005
+#: to 0.00015.
+RATIO_FLOOR_DEG = 0.01
+
+
+def comparison_rows(spec: TensorSpec, rows: dict[str, list[dict]], models: dict[str, MotionModel],
+                    default_models: dict[str, MotionModel]) -> list[dict]:
+    """Ours ÷ the paper's E_total for every row of ours with a counterpart in the paper.
+
+    ``rows`` are :func:`truncation_rows` per layout (``"data"``,
+    ``"frame_dof"``) of ``models``, the tensors warped with the paper's raw
+    cosine; ``default_models`` the same tensors warped with the default
+    unit-scaled 3-vectors.  Each result holds the paper's row, our setting,
+    both E_total values of ours and their ratios to the paper's (None when
+    both are below :data:`RATIO_FLOOR_DEG`; inf when only the paper's is 0),
+    and a sentence when the raw ratio is outside :data:`RATIO_BAND`.
+    """
+    result = []
+    for layout, table in rows.items():
+        for row in table:
+            paper = row["paper"]
+            if paper is None:
+                continue
+            theirs = float(paper.e_total)
+            ours = row["e_hosvd"]
+            default = default_models[layout].truncate(row["ranks"]).e_total()
+
+            def ratio(value):
+                if max(value, theirs) < RATIO_FLOOR_DEG:
+                    return None
+                return value / theirs if theirs > 0 else float("inf")
+            raw = ratio(ours)
+            off = raw is not None and not RATIO_BAND[0] <= raw <= RATIO_BAND[1]
+            full = models[layout].full_ranks
+            result.append({"tensor": spec.title, "layout": layout, "setting": row["truncated"], "paper": paper,
+                           "e_raw": ours, "e_default": default, "ratio_raw": raw, "ratio_default": ratio(default),
+                           "why": _why(spec, paper, row["ranks"], full, models[layout], raw) if off else
+                           (f"both below {RATIO_FLOOR_DEG}°: nearly lossless, no ratio at the paper's "
+                            "four decimals" if raw is None else "")})
+    return result
+
+
+def _comparison_section(comparisons: list[dict]) -> list[str]:
+    lines = ["## Ours ÷ the paper's, per comparable setting", "",
+             "Every row of the tables above with a counterpart in the paper's Tables 1-2. The tables' "
+             "tensors are warped with the paper's cost, the cosine of the raw feature vectors "
+             "(`group_size=None`); the library's default since issue 24 unit-scales each 3-vector "
+             f"(`group_size={DEFAULT_GROUP_SIZE}`), which benchmarks/features.py finds at the exact DTW "
+             "optimum more often with a smaller pose distance. Both settings' E_total are set beside the "
+             "paper's here, once; ratios outside "
+             f"{RATIO_BAND[0]}-{RATIO_BAND[1]} (raw cosine, the paper's setting) say why.", ""]
+    rows = [[c["tensor"], c["setting"], c["paper"].setting(), c["paper"].e_total, f"{c['e_raw']:.4f}",
+             _ratio_text(c["ratio_raw"]), f"{c['e_default']:.4f}", _ratio_text(c["ratio_default"]), c["why"]]
+            for c in comparisons]
+    lines += _table(["tensor", "ours", "paper", "paper: E_total (°)", "ours, raw cosine: E_total (°)",
+                     "÷ paper", f"ours, unit-scaled (group_size={DEFAULT_GROUP_SIZE}): E_total (°)", "÷ paper",
+                     "why"], rows, "lllrrrrrl")
+    ratios = [c["ratio_raw"] for c in comparisons if c["ratio_raw"] is not None and np.isfinite(c["ratio_raw"])]
+    defaults = [c["ratio_default"] for c in comparisons
+                if c["ratio_default"] is not None and np.isfinite(c["ratio_default"])]
+    if ratios:
+        inside = sum(RATIO_BAND[0] <= r <= RATIO_BAND[1] for r in ratios)
+        lines += [f"{len(comparisons)} comparable rows, {len(ratios)} with a ratio: median ours ÷ paper "
+                  f"{statistics.median(ratios):.2f} with the raw cosine ({inside} inside "
+                  f"{RATIO_BAND[0]}-{RATIO_BAND[1]}), {statistics.median(defaults):.2f} unit-scaled.", ""]
+    thresholds = paper_visibility_thresholds()
+    lines += ["The paper's ratings against its E_total put the boundary below which it rates a "
+              f"reconstruction \"good\" or better (grade {BELOW_GOOD_GRADE}, satisfying, or worse above it; "
+              "the monotone fit of motion_tensor.ratings.visibility_threshold) at "
+              + ", ".join(f"{name}: {_degrees(t)}" for name, t in thresholds.items())
+              + " (ratings of ours: the Visual ratings section, when ratings are given).", ""]
+    return lines
+
+
+def _degrees(value: float | None) -> str:
+    return "not reached" if value is None else f"{value:.4g}°"
+
+
 def _milliseconds(wall: float, cpu: float) -> str:
     return f"{1e3 * wall:.3f}" if np.isnan(cpu) else f"{1e3 * wall:.3f} / {1e3 * cpu:.3f}"
 
@@ -427,18 +576,25 @@ def _warping_features(preparation: dict) -> str:
     return f"{preparation['features']}, {weighing}"
 
 
-def _paper_cells(paper: tuple[str, float] | None) -> list[str]:
-    return ["-", "-", "-"] if paper is None else [paper[0], f"{paper[1]:.4f}", "n/a"]
+def _paper_cells(paper: PaperRow | None) -> list[str]:
+    if paper is None:
+        return ["-"] * 5
+    return [paper.setting(), paper.memory_percent, f"{paper.formula_memory_percent():.4f}", paper.e_total,
+            paper.visual_rating]
+
+
+PAPER_HEADER = ["paper: setting", "paper: memory %", "formula on the paper's tensor: memory %",
+                "paper: E_total (°)", "paper: rating"]
 
 
 def _truncation_table(rows: list[dict]) -> list[str]:
     return _table(["truncated", "core dimension", "entries", "core %", "memory %",
-                   "E_total HOSVD (°)", "E_total HOOI (°)", "‖residual‖ HOSVD", "‖residual‖ HOOI",
-                   "paper: setting", "paper: memory %", "paper: E_total (°)"],
+                   "E_total HOSVD (°)", "E_total HOOI (°)", "‖residual‖ HOSVD", "‖residual‖ HOOI"]
+                  + PAPER_HEADER,
                   [[r["truncated"], r["core"], r["entries"], f"{r['core_percent']:.4f}",
                     f"{r['memory_percent']:.4f}", f"{r['e_hosvd']:.4f}", f"{r['e_hooi']:.4f}",
                     f"{r['residual_hosvd']:.4f}", f"{r['residual_hooi']:.4f}"]
-                   + _paper_cells(r["paper"]) for r in rows], "l" + "r" * 8 + "lrr")
+                   + _paper_cells(r["paper"]) for r in rows], "l" + "r" * 8 + "lrrrl")
 
 
 def _new_axes():
@@ -530,14 +686,15 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     lines = ["# Multi-mode tensor models of HDM05 motions", "",
-             "Reproduces the tables and figures of Krüger, Tautges, Müller & Weber, \"Multi-Mode Tensor "
-             "Representation of Motion Data\" (JVRB 2008) on the HDM05 clips under "
-             f"`{data}`. Quaternion representation (4 per rotating joint + 3 root translation = 119 DOFs), "
+             f"Reproduces the tables and figures of {PAPER_CITATION} on the HDM05 clips under "
+             f"`{data}`, beside the paper's own figures. Quaternion representation (4 per rotating joint "
+             "+ 3 root translation = 119 DOFs), "
              "30 Hz, orientation filter, multiscale DTW to each tensor's first clip on the physics "
              "features the paper chooses for the class (`features=\"auto\"`: feet for locomotion, the "
-             "hand used for grabbing, each with the COM acceleration and the paper's cosine of the "
-             "raw vectors; all limbs with unit-scaled 3-vectors otherwise; the table of tensors names "
-             "them), "
+             "hand used for grabbing, each with the COM acceleration; all limbs otherwise; the table of "
+             "tensors names them) with the paper's cost, the cosine of the raw feature vectors "
+             "(`group_size=None`; the library's default unit-scales each 3-vector, "
+             f"`group_size={DEFAULT_GROUP_SIZE}`, which the summary sets beside it), "
              "root normalisation (the first frame facing +x, from the hips). "
              "E_total is the mean over motions of E_mot, the mean over "
              "frames and the m joints that rotate (29 of HDM05's 31) of 2·arccos|⟨q_org, q_rec⟩| in "
@@ -545,35 +702,47 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
              f"HOOI runs up to {HOOI_SWEEPS} sweeps from the HOSVD; ‖residual‖ is the Frobenius norm "
              "of the tensor minus its model (what HOOI minimises).", ""]
     summary = ["## Tensors", ""]
-    tensor_rows, sections, timing_rows = [], [], {}
+    tensor_rows, sections, timing_rows, comparisons = [], [], {}, []
     for spec in tensors:
         progress(f"building {spec.title}")
         notes: list[str] = []
         clips = class_clips(data, spec.classes, spec.n_actors, spec.n_repetitions, notes)
         modes = ("actor", "style", "repetition")
         t0 = time.perf_counter()
-        tensor = build_tensor(clips, modes=modes)
+        tensor = build_tensor(clips, modes=modes, group_size=PAPER_GROUP_SIZE)
         build_seconds = time.perf_counter() - t0
-        data_tensor = build_tensor(clips, modes=modes, layout="data")
+        data_tensor = build_tensor(clips, modes=modes, layout="data", group_size=PAPER_GROUP_SIZE)
         model, data_model = MotionModel(tensor), MotionModel(data_tensor)
+        default_models = {layout: MotionModel(build_tensor(clips, modes=modes, layout=layout,
+                                                           group_size=DEFAULT_GROUP_SIZE))
+                          for layout in ("data", "frame_dof")}
         tensor_rows.append([spec.title, " x ".join(f"{m} {n}" for m, n in zip(tensor.modes, tensor.data.shape)),
                             " x ".join(f"{m} {n}" for m, n in zip(data_tensor.modes, data_tensor.data.shape)),
                             tensor.reference["name"], _warping_features(tensor.reference["preparation"]),
-                            "; ".join(notes) or "-"])
+                            PAPER_TENSORS[{"walk": 1, "grab": 2}[spec.paper_class]].describe()
+                            if spec.paper_class else "-", "; ".join(notes) or "-"])
         progress(f"  truncation tables for {spec.key}")
         natural = [m for m in tensor.natural_modes if len(tensor.labels[m]) > 1]
-        table1 = truncation_rows(data_model, ["data"] + natural)
-        table2 = truncation_rows(model, ["frame", "dof"])
-        table3 = truncation_rows(model, natural)
+        table1 = truncation_rows(data_model, ["data"] + natural, spec.paper_class)
+        table2 = truncation_rows(model, ["frame", "dof"], spec.paper_class)
+        table3 = truncation_rows(model, natural, spec.paper_class)
+        comparisons += comparison_rows(spec, {"data": table1, "frame_dof": table2},
+                                       {"data": data_model, "frame_dof": model}, default_models)
         section = [f"## {spec.title}", "",
                    f"Full-rank reconstruction: E_total {model.e_total():.2e}° (frame x DOF), "
                    f"{data_model.e_total():.2e}° (data layout); data mode truncated to the "
                    f"{data_tensor.n_motions} motions: {data_model.truncate({'data': data_tensor.n_motions}).e_total():.2e}°.", "",
-                   f"### Table 1 — data layout {data_tensor.data.shape}", ""]
+                   f"### Data layout {data_tensor.data.shape}: data and natural modes", "",
+                   "The paper's counterparts: the data-mode rows of its Tables 1-2 and the natural-mode "
+                   "rows of Table 1 (in its data layout).", ""]
         section += _truncation_table(table1)
-        section += [f"### Table 2 — frame x DOF layout {tensor.data.shape}: technical modes", ""]
+        section += [f"### Frame x DOF layout {tensor.data.shape}: technical modes", "",
+                    "The paper's counterparts: Table 1's frame+dof rows (of 95 frames) and Table 2's dof "
+                    "rows.", ""]
         section += _truncation_table(table2)
-        section += ["### Table 3 — frame x DOF layout: natural modes", ""]
+        section += ["### Frame x DOF layout: natural modes", "",
+                    "The paper truncates natural modes in its data layout only: their counterparts sit "
+                    "beside the data-layout rows above, whose reconstructions these equal.", ""]
         section += _truncation_table(table3)
         _plot_modes(table2 + table3[1:], spec.title, out / f"truncation_{spec.key}.png")
         section += [f"![truncation curves](truncation_{spec.key}.png)", ""]
@@ -652,9 +821,24 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
     table4 += _table(["step"] + list(timing_rows),
                      [[step] + [_milliseconds(*timing_rows[t][step]) for t in timing_rows] for step in steps])
 
+    progress("Table 4 at the paper's sizes")
+    table4 += ["### Table 4 beside the paper's: PCA and N-mode SVD at its sizes", "",
+               "The paper's seconds (MATLAB, 1.66 GHz Core2 T5500) and ours, measured in this run "
+               "(median wall / CPU ms) on the synthetic clip set at Table 4's size: PCA with as many "
+               "components as the motion matrix's rows (SVD of the DOF x (frames·motions) matrix, "
+               "components and coefficients), N-mode SVD (HOSVD) to the core.", ""]
+    paper_times = paper_size_timings()
+    table4 += _table(["motion matrix", "paper: PCA (s)", "ours: PCA (ms)", "paper ÷ ours", "core tensor",
+                      "paper: N-mode SVD (s)", "ours: N-mode SVD (ms)", "paper ÷ ours"],
+                     [[t["paper"]["motion_matrix"], t["paper"]["pca_seconds"], _milliseconds(*t["pca"]),
+                       f"{float(t['paper']['pca_seconds']) / t['pca'][0]:.0f}", t["paper"]["core_tensor"],
+                       t["paper"]["nmode_svd_seconds"], _milliseconds(*t["nmode_svd"]),
+                       f"{float(t['paper']['nmode_svd_seconds']) / t['nmode_svd'][0]:.0f}"]
+                      for t in paper_times], "lrrrlrrr")
+
     summary += _table(["tensor", "frame x DOF layout", "data layout", "reference clip", "features",
-                       "notes"], tensor_rows, "llllll")
-    lines += summary + paper_notes() + sections + fig5 + table4
+                       "stands for the paper's", "notes"], tensor_rows, "lllllll")
+    lines += summary + paper_notes() + _comparison_section(comparisons) + sections + fig5 + table4
     if ratings:
         progress("visual ratings against E_mot")
         lines += ratings_section([row for csv in ratings for row in read_ratings_csv(csv)], out)
@@ -666,8 +850,12 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
 
 
 def ratings_section(rows, out: Path) -> list[str]:
-    """The report's "Visual ratings" section: the ratings' analysis written to ``out``, linked."""
+    """The report's "Visual ratings" section: the ratings' analysis written to ``out``, linked, and the
+    E_mot from which ours are below "good" beside the paper's."""
+    rows = list(rows)
     analysis = analyse_ratings(rows)
+    below_good = analyse_ratings(rows, seen_from_grade=BELOW_GOOD_GRADE).threshold
+    paper = paper_visibility_thresholds()
     page = write_ratings_analysis(analysis, out)
     rho = "-" if analysis.rho is None else f"{analysis.rho:.3f} (p = {analysis.p_value:.3g})"
     threshold = "not reached" if analysis.threshold is None else f"{analysis.threshold:.3f}°"
@@ -675,4 +863,7 @@ def ratings_section(rows, out: Path) -> list[str]:
             f"{analysis.n_rows} ratings ({len(analysis.points)} graded, {analysis.n_cannot_tell} "
             f"\"cannot tell\"); Spearman's rho of grade against E_mot {rho}; raters see a difference "
             f"(grade {analysis.seen_from_grade} or worse) above E_mot {threshold}. "
-            f"Per rank setting: [{page.name}]({page.name}).", ""]
+            f"Per rank setting: [{page.name}]({page.name}).", "",
+            f"Rated below \"good\" (grade {BELOW_GOOD_GRADE} or worse) from E_mot {_degrees(below_good)} here; "
+            "the paper's ratings against its E_total: from "
+            + ", ".join(f"{_degrees(t)} ({name})" for name, t in paper.items()) + ".", ""]
