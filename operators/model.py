@@ -17,7 +17,8 @@ from .clips import partial_read_warning
 from .compare import clear_comparison
 from .packed_model import (NATURAL_MODES, NeedsModel, packed_bytes, scene_model, show_model, sparse_keys_warning,
                            store_model)
-from .scene_change import MATCH_SCENE_TIMING, SceneChange, match_scene_timing, output_path
+from .scene_change import (MATCH_SCENE_TIMING, SceneChange, action_frames, fit_scene_range, output_path,
+                           reported_timing)
 from .synthesis import show_result
 
 
@@ -84,12 +85,20 @@ def _fill(settings):
 
 def _show(operator, context, model) -> tuple:
     """Fill the panels from ``model``, key its motion on the target and (if asked) take its timing."""
+    from . import bridge
     scene = context.scene
     clear_comparison(scene)  # it showed the previous model's reconstruction and E_mot
     show_model(scene, model)
-    # The timing first: the target is keyed at the scene's rate.
-    match_scene_timing(operator, scene, model.tensor.fps, model.tensor.n_frames)
-    return show_result(context, model)
+    if not operator.match_scene_timing:
+        target, action = show_result(context, model)
+        fit_scene_range(operator, scene, action)  # warns when the scene's range cuts it
+        return target, action
+    with reported_timing(operator, scene, "untick Match Scene Timing to keep it"):
+        bridge.set_scene_timing(scene, model.tensor.fps, None)  # first: the target is keyed at the scene's rate
+        target, action = show_result(context, model)
+        # the range of the motion shown: a blend's timing may be longer than the model's frames
+        bridge.set_scene_timing(scene, None, action_frames(action)[1])
+    return target, action
 
 
 class MOTION_TENSOR_OT_build_model(bpy.types.Operator):

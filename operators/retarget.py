@@ -27,7 +27,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import rigify
 from .packed_model import has_model
-from .scene_change import SceneChange, output_path
+from .scene_change import EXTEND_SCENE_RANGE, SceneChange, fit_scene_range, output_path
 from .user_rig import armature, found_map, retargeted, rig_skeleton, store_map, stored_map, synthesis_contacts, \
     write_keys
 
@@ -156,6 +156,7 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
                            description="Hold each foot where it lands while in contact (the source's contacts)")
     use_nla: BoolProperty(name="Push to NLA", default=False,
                           description="Add the result as an NLA strip instead of replacing the active action")
+    match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
 
     def execute(self, context):
         from . import bridge
@@ -196,6 +197,7 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
             self.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
                                   f" ({len(pairs)} bones mapped, {keyed}; foot skate {before:.3f} -> {after:.3f} m/s"
                                   f"{live}{pushed})")
+            fit_scene_range(self, scene, action)
         return change.result
 
 

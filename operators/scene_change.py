@@ -20,6 +20,7 @@ rolled back the same way and the exception propagates.
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 
 import bpy
 
@@ -82,6 +83,12 @@ MATCH_SCENE_TIMING = {"name": "Match Scene Timing", "default": True,
                                      "(off: the result is keyed at the scene's rate, resampled)"}
 
 
+#: Synthesize's and Retarget's: they key at the scene's rate and only ever extend its range.
+EXTEND_SCENE_RANGE = {"name": "Match Scene Timing", "default": True,
+                      "description": "Extend the scene's frame range to the result's when it is longer "
+                                     "(off: keep the range, and warn that playback and renders cut the result)"}
+
+
 def _timing(scene) -> str:
     from . import bridge
     return f"{bridge.scene_rate(scene):.4g} fps, frames {scene.frame_start}-{scene.frame_end}"
@@ -96,10 +103,42 @@ def match_scene_timing(operator, scene, fps: float, n_frames: int) -> None:
 def change_scene_timing(operator, scene, fps: float | None, n_frames: int | None, remedy: str) -> None:
     """Set the scene's rate and range (None keeps either) and, when they changed, say so and ``remedy``."""
     from . import bridge
+    with reported_timing(operator, scene, remedy):
+        bridge.set_scene_timing(scene, fps, n_frames)
+
+
+@contextmanager
+def reported_timing(operator, scene, remedy: str):
+    """Say once, with ``remedy``, how the scene's rate and range changed inside the block (nothing when
+    they did not)."""
     before = _timing(scene)
-    bridge.set_scene_timing(scene, fps, n_frames)
+    yield
     if _timing(scene) != before:
         operator.report({'INFO'}, f"Scene timing set to {_timing(scene)} (was {before}); {remedy}")
+
+
+def action_frames(action) -> tuple[int, int]:
+    """The first and last frame of ``action``'s keys (its frame range)."""
+    first, last = action.frame_range
+    return int(round(first)), int(round(last))
+
+
+def fit_scene_range(operator, scene, action) -> None:
+    """After keying ``action`` for the user to play: when the scene's frame range cuts it, extend the range
+    (the operator's Match Scene Timing on) and say so, or warn (off): playback, renders and exports of the
+    scene range would lose its end without a word."""
+    first, last = action_frames(action)
+    if scene.frame_start <= first and scene.frame_end >= last:
+        return
+    was = f"frames {scene.frame_start}-{scene.frame_end}"
+    if operator.match_scene_timing:
+        scene.frame_start, scene.frame_end = min(scene.frame_start, first), max(scene.frame_end, last)
+        operator.report({'INFO'}, f"Scene frame range extended to {scene.frame_start}-{scene.frame_end} for "
+                                  f"{action.name!r} (was {was}); untick Match Scene Timing to keep it")
+    else:
+        operator.report({'WARNING'}, f"{action.name!r} has frames {first}-{last}, the scene plays {was}: "
+                                     "playback and renders cut it; tick Match Scene Timing or set the "
+                                     "scene's frame range")
 
 
 def _interface_advice(error: BaseException) -> str | None:

@@ -20,13 +20,13 @@ import json
 
 import bpy
 import numpy as np
-from bpy.props import StringProperty
+from bpy.props import BoolProperty, StringProperty
 
 from .packed_model import (NeedsModel, has_model, label_value, leave_one_out_errors, scene_model,
                            update_statistics, working_model)
 from .render import display_armature
 from .retarget import follow_synthesis
-from .scene_change import SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, SceneChange, fit_scene_range
 
 #: Action custom property marking the Action the live sliders rewrite.
 LIVE_PROPERTY = "motion_tensor_live"
@@ -303,6 +303,7 @@ class MOTION_TENSOR_OT_synthesize(NeedsModel, bpy.types.Operator):
                     'first (entries of a named mode not given get 0)')
     action_name: StringProperty(name="Action Name", options={'SKIP_SAVE'},
                                 description="Name of the new Action (default: after the weights)")
+    match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
 
     def execute(self, context):
         scene = context.scene
@@ -313,6 +314,7 @@ class MOTION_TENSOR_OT_synthesize(NeedsModel, bpy.types.Operator):
             target = ensure_target(context, model)
             action, motion = synthesize_to(scene, target, name=self.action_name or None)
             self.report({'INFO'}, f"Synthesized {motion.n_frames} frames as {action.name!r} on {target.name}")
+            fit_scene_range(self, scene, action)
         return change.result
 
 

@@ -134,7 +134,8 @@ def test_build_says_when_it_changes_the_scene_timing_and_can_leave_it(scene, cap
     assert scene_timing(scene) == before
     assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
     rate = scene.render.fps / scene.render.fps_base
-    assert f"Scene timing set to {rate:.4g} fps, frames 1-40 (was 120 fps, frames 1-500); untick Match " \
+    shown = int(round(settings.target.animation_data.action.frame_range[1]))  # the mean's blended timing
+    assert f"Scene timing set to {rate:.4g} fps, frames 1-{shown} (was 120 fps, frames 1-500); untick Match " \
            "Scene Timing to keep it" in capsys.readouterr().out
     assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}  # nothing changes: nothing said
     assert "Scene timing" not in capsys.readouterr().out
