@@ -576,7 +576,8 @@ def _cached_plan(source: Skeleton, target: Skeleton, pairs: Mapping[str, str]) -
 
 def retarget(motion: Motion, target: Skeleton,
              bone_map: "Mapping[str, str] | BoneMap | None" = None, *,
-             source_pose: Motion | None = None, target_pose: Motion | None = None) -> Motion:
+             source_pose: Motion | None = None, target_pose: Motion | None = None,
+             fix_feet: bool = False) -> Motion:
     """The motion played on ``target``, frame for frame.
 
     Parameters
@@ -590,6 +591,13 @@ def retarget(motion: Motion, target: Skeleton,
         A pose (the first frame) to align the rigs in instead of their rest poses,
         for rigs whose rest offsets are not their bind pose: a BVH whose first
         frame is the T-pose, as the CMU conversions for iClone have.
+    fix_feet : bool
+        Plant the target's feet where the source's touch the floor
+        (:func:`~motion_tensor.physics.contacts.foot_contacts` of the source,
+        given to :func:`~motion_tensor.physics.contacts.fix_foot_skate`): the
+        target's own foot geometry (ankle height, foot and toe length) is
+        compensated by putting each planted foot's lowest point on the floor,
+        and no toe ends below it.
 
     Returns
     -------
@@ -609,6 +617,11 @@ def retarget(motion: Motion, target: Skeleton,
                                 f"{type(target).__name__}")
     pairs = (find_bone_map(motion.skeleton, target).pairs if bone_map is None
              else _checked_pairs(bone_map, motion.skeleton, target, f"retarget {motion.name!r}"))
+    if fix_feet:
+        from .physics.contacts import fix_foot_skate, foot_contacts
+        contacts = foot_contacts(motion)
+        return fix_foot_skate(retarget(motion, target, pairs, source_pose=source_pose,
+                                       target_pose=target_pose), contacts)
     if source_pose is None and target_pose is None:
         return _retarget(motion, target, pairs)
     # In a rig re-based on a pose, that pose is the rest: world rotations are taken

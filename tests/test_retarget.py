@@ -438,3 +438,22 @@ def test_hdm05_onto_real_rigs_and_back(real_rigs, rig):
 
     ratio = leg_length(real_rigs[rig].skeleton) / leg_length(clip.skeleton)
     assert hip_height(there) / hip_height(clip) == pytest.approx(ratio, rel=0.05)
+
+
+def test_retargeted_walks_with_fix_feet_stand_on_the_floor_and_do_not_skate(mocap_dir):
+    from motion_tensor.quality import motion_quality
+    walk = load(mocap_dir / "cmu_asfamc" / "02" / "02_01.amc")
+    rigs = [load(mocap_dir / "bvh_fixtures" / "bvh-python" / "test_freebvh.bvh").skeleton,
+            load(sorted((mocap_dir / "hdm05" / "cut_amc" / "grabHighR").glob("*.amc"))[0]).skeleton]
+    source = motion_quality(walk)
+    for rig in rigs:
+        plain, fixed = retarget(walk, rig), retarget(walk, rig, fix_feet=True)
+        ratio = fixed.metadata["leg_length_ratio"]
+        before, after = motion_quality(plain), motion_quality(fixed)
+        assert before.min_toe_height < -0.01 * ratio          # toes sank into the floor
+        assert after.min_toe_height >= -0.01 * ratio          # no longer, scaled by the rig
+        assert after.toe_speed_low <= 1.2 * source.toe_speed_low * ratio
+        # The body keeps its path across the floor.
+        up = "xyz".index(rig.up_axis)
+        across = [k for k in range(3) if k != up]
+        assert np.allclose(fixed.root_translation[:, across], plain.root_translation[:, across])

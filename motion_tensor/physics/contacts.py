@@ -508,7 +508,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     # ahead of its take-off and lowered smoothly before it lands.  A foot that never stands
     # is not lifted off the floor: it glides, and the measures say so.
     lowest = heights.min(axis=-1) + offsets[..., feet.up]
-    stepping = (~planted & (_touching_speed(feet, heights, fps) > CONTACT_SPEED)
+    stepping = (~planted & (_touching_speed(feet, heights, fps) > RELEASE_SPEED)
                 & planted.any(axis=1, keepdims=True))
     offsets[..., feet.up] += _envelope_above(
         np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)

@@ -376,7 +376,11 @@ def test_the_readme_example_puts_a_style_blend_on_a_metarig(clean_scene, tmp_pat
     assert character.animation_data.action.name.endswith("-> metarig")
     angles = limb_angles(settings.target, character, frames_of(character.animation_data.action, 3),
                          )
-    assert np.median(angles) <= 5.0 and np.percentile(angles, 95) <= 12.0
+    # Fix Feet holds the planted feet while the hips keep the source's path (issue 22: the body is
+    # never pulled back), so the legs bend away from the source's by design; the arms follow it.
+    legs, arms = angles[:, :4], angles[:, 4:]
+    assert np.median(arms) <= 5.0 and np.percentile(arms, 95) <= 12.0
+    assert np.median(legs) <= 12.0 and np.percentile(legs, 95) <= 30.0
     assert settings.retarget.skate_after <= settings.retarget.skate_before
     assert json.loads((tmp_path / "metarig_map.json").read_text())["pairs"]
     assert (tmp_path / "character.fbx").stat().st_size > 0 and (tmp_path / "character.blend").exists()
