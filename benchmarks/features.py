@@ -17,11 +17,12 @@ setting:
 Settings: ``world full unit`` (the previous default), ``facing full unit``
 (the default for classes without a paper preset), ``facing full raw``,
 ``facing auto raw`` (the class's preset with the paper's cosine of the raw
-vectors: the default, ``group_size="auto"``) and ``facing auto unit`` (the
-preset with unit-scaled 3-vectors, ``group_size=3``).
+vectors, ``group_size=None`` or ``"auto"``) and ``facing auto unit`` (the
+preset with unit-scaled 3-vectors: the default since issue 24,
+``group_size=3``).
 
-Totals over all classes, over the classes that have a paper preset (whose
-default is the raw cosine), and of the default (``group_size="auto"``).
+Totals over all classes, over the classes that have a paper preset (where the
+two differ), and of the default (``group_size=3``).
 
 Then the facing spread after root normalisation (first-frame heading of every
 clip of a class, range about their circular mean) with ``heading="travel"``
@@ -121,8 +122,7 @@ def main() -> None:
             chosen = [totals[name]]
             if feature_group_size(preset) is None:
                 chosen.append(paper[name])
-            if name == ("facing auto raw" if feature_group_size(preset) is None
-                        else "facing auto unit"):
+            if name == "facing auto unit":
                 chosen.append(default)
             for total in chosen:
                 total["within"] += within
@@ -135,7 +135,7 @@ def main() -> None:
         print(f"{label:<28} {'':<10} {len(subtotal[SETTINGS[0][0]]['within']):>5}  " + "  ".join(
             f"{summary(t):>24}" for t in subtotal.values()))
     print(f"{'all classes, the default':<28} {'':<10} {len(default['within']):>5}  "
-          f"{summary(default):>24}   (group_size='auto': the paper presets raw, 'full' unit-scaled)")
+          f"{summary(default):>24}   (group_size=3: every preset unit-scaled)")
     print()
     print("first-frame facing after normalize_root, range over the class's clips (degrees)")
     for motion_class, travel, facing in spreads:

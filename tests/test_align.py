@@ -88,16 +88,19 @@ def test_align_motions_accepts_arrays_and_callables():
     features = np.stack([np.cos(t), np.sin(t)], axis=1)
     other = motion[np.r_[0:20, 19, 19, 20:40]]
     other_features = features[np.r_[0:20, 19, 19, 20:40]]
-    aligned = align_motions([motion, other], reference=0, features=[features, other_features])
+    with pytest.raises(MotionTensorError, match="group_size=None"):   # 2 columns: no 3-vectors
+        align_motions([motion, other], reference=0, features=[features, other_features])
+    aligned = align_motions([motion, other], reference=0, features=[features, other_features],
+                            group_size=None)
     assert [m.n_frames for m in aligned] == [40, 40]
     assert aligned[1].rotations == pytest.approx(motion.rotations, rel=0, abs=INTERPOLATION_ROUNDING)
     lookup = {id(motion): features, id(other): other_features}
-    again = align_motions([other], reference=motion, features=lambda m: lookup[id(m)])
+    again = align_motions([other], reference=motion, features=lambda m: lookup[id(m)], group_size=None)
     assert again[0].root_translation == pytest.approx(motion.root_translation)
     with pytest.raises(MotionTensorError, match="fps"):
-        align_motions([motion, other.copy(fps=60)], features=[features, other_features])
+        align_motions([motion, other.copy(fps=60)], features=[features, other_features], group_size=None)
     with pytest.raises(MotionTensorError, match="shape"):
-        align_motions([motion, other], features=[features, features[:5]])
+        align_motions([motion, other], features=[features, features[:5]], group_size=None)
 
 
 def warped_copy(motion: Motion, times: np.ndarray) -> Motion:
@@ -154,16 +157,19 @@ def test_multiscale_cost_is_near_optimal_on_all_same_class_pairs(mocap_dir):
     assert worst[0] <= 1.05, worst
 
 
-def test_auto_features_are_the_class_preset_with_the_papers_raw_cosine(mocap_dir):
+def test_auto_features_are_the_class_preset_unit_scaled_or_with_the_papers_raw_cosine(mocap_dir):
     from motion_tensor import load_many
     clips = load_many(sorted(hdm05_classes(mocap_dir)["grabHighR"])[:3])
-    aligned = align_motions(clips)
+    aligned = align_motions(clips)                                      # the default: unit-scaled
     assert [m.metadata["warping_features"] for m in aligned] == ["grabbing"] * 3
-    assert [m.metadata["warping_group_size"] for m in aligned] == [None] * 3
+    assert [m.metadata["warping_group_size"] for m in aligned] == [3] * 3
+    auto = align_motions(clips, group_size="auto")                      # the paper's cost for its preset
+    assert [m.metadata["warping_group_size"] for m in auto] == [None] * 3
     raw = align_motions(clips, features="grabbing", group_size=None)   # the paper's cosine
-    unit = align_motions(clips, features="grabbing", group_size=3)      # the option
-    assert all(np.array_equal(a.metadata["warping_path"], r.metadata["warping_path"])
-               and a.metadata["warping_cost"] == r.metadata["warping_cost"] for a, r in zip(aligned, raw))
+    unit = align_motions(clips, features="grabbing", group_size=3)
+    for same, other in ((aligned, unit), (auto, raw)):
+        assert all(np.array_equal(a.metadata["warping_path"], r.metadata["warping_path"])
+                   and a.metadata["warping_cost"] == r.metadata["warping_cost"] for a, r in zip(same, other))
     assert [m.metadata["warping_group_size"] for m in unit] == [3] * 3
     assert any(u.metadata["warping_cost"] != r.metadata["warping_cost"] for u, r in zip(unit, raw))
     # "full" keeps its unit-scaled 3-vectors by default

@@ -42,9 +42,9 @@ def model(tensor):
 
 
 def test_real_tensor_shapes(grab, tensor):
-    # "auto" for grabHighR: the right hand, warped on the paper's cosine of the raw vectors
+    # "auto" for grabHighR: the right hand, warped on its unit-scaled 3-vectors (the default)
     assert tensor.reference["preparation"] == {"align": "dtw", "features": "grabbing",
-                                               "group_size": None}
+                                               "group_size": 3}
     assert tensor.data.shape[1:] == (119, 5, 1, 3)
     assert tensor.labels["actor"] == ["bd", "bk", "dg", "mm", "tr"]
     assert 40 <= tensor.n_frames <= 120 and tensor.fps == 30.0
@@ -55,7 +55,7 @@ def test_real_tensor_shapes(grab, tensor):
 def test_unit_scaling_is_an_option_the_tensor_records(grab, tensor):
     clips = grab[:3]
     unit = build_tensor(clips, modes=("actor", "repetition"), group_size=3)
-    raw = build_tensor(clips, modes=("actor", "repetition"))
+    raw = build_tensor(clips, modes=("actor", "repetition"), group_size=None)
     assert unit.reference["preparation"]["group_size"] == 3
     assert raw.reference["preparation"]["group_size"] is None
     assert not np.array_equal(unit.warp_times, raw.warp_times)   # the option changes the warps

@@ -440,7 +440,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                  align: Callable[[list[Motion], int], list[Motion]] | str | None = "dtw",
                  impute_ranks: Sequence[int | None] | None = None, *,
                  skeleton: Skeleton | None = None, retarget: bool = True,
-                 group_size: int | None | str = "auto", takes: str = "common") -> MotionTensor:
+                 group_size: int | None | str = 3, takes: str = "common") -> MotionTensor:
     """Stack labelled motions into a :class:`MotionTensor`.
 
     Parameters
@@ -473,7 +473,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         used is kept in ``reference["preparation"]["features"]``.
     group_size : int, None or "auto"
         The warping's unit scaling of the feature vectors
-        (:func:`motion_tensor.warping.align_motions`): ``"auto"`` keeps the
+        (:func:`motion_tensor.warping.align_motions`), by default 3 (unit-scaled); ``"auto"`` keeps the
         raw vectors of the paper's presets (its cosine cost) and unit-scales
         the 3-vectors of ``"full"`` and of feature lists; 3 unit-scales any
         spec's 3-vectors, None none.  With ``align="dtw"`` the value used is

@@ -172,7 +172,8 @@ def _blocks(features: np.ndarray, size: int, name: str, unit: bool) -> np.ndarra
     scaled to unit length when ``unit``."""
     if features.shape[1] % size:
         raise MotionTensorError(f"align_motions: features of {name!r} have {features.shape[1]} "
-                                f"columns, not a multiple of the group size {size}")
+                                f"columns, not a multiple of the group size {size} (group_size=None "
+                                "compares the raw vectors)")
     blocks = features.reshape(len(features), -1, size)
     norm = np.linalg.norm(blocks, axis=2, keepdims=True)
     moving = (norm > STILL_FRACTION * norm.max(axis=0, initial=0.0)) & (norm > 0)
@@ -185,7 +186,7 @@ def _blocks(features: np.ndarray, size: int, name: str, unit: bool) -> np.ndarra
 
 def align_motions(motions: Sequence[Motion], reference: "int | Motion" = 0,
                   features: "str | Sequence[str] | Callable | Sequence[np.ndarray]" = "auto",
-                  group_size: "int | None | str" = "auto", levels: int = 6,
+                  group_size: "int | None | str" = 3, levels: int = 6,
                   coarsest_hz: float = 4.0) -> list[Motion]:
     """Time-warp a set of motions onto a reference (paper §3.2).
 
@@ -211,6 +212,9 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion" = 0,
         Scale each frame's consecutive blocks of this many feature columns to
         unit length before the cosine cost, so that every feature weighs the
         same; None keeps the raw vectors, whose cosine is the paper's cost.
+        Default 3: on the HDM05 pairs of the paper's preset classes it finds the exact DTW optimum
+        more often (97.3 % against 93.2 %) with a smaller pose distance (``benchmarks/features.py``);
+        arrays and callables whose columns are not 3-vectors need ``None``.
         ``"auto"`` is :func:`motion_tensor.physics.features.feature_group_size`
         of a feature spec: None for the paper's presets (``"walking"``,
         ``"grabbing"``, ``"grabbing_left"``, ``"cartwheel"``, as ``"auto"``
