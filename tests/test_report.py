@@ -63,7 +63,7 @@ def test_report_links_the_ratings_analysis(report):
 def test_report_numbers_match_the_model(mocap_dir, report):
     _, text = report
     clips = class_clips(mocap_dir, ("hopBothLegs1hops",), n_actors=3)
-    tensor = build_tensor(clips)
+    tensor = build_tensor(clips, group_size=None)   # the paper's raw cosine, as the report
     model = MotionModel(tensor)
     rows = {r[0]: r for r in _rows(text, "### Frame x DOF layout (")}
     frames = tensor.n_frames
@@ -127,7 +127,7 @@ def test_report_runs_fig_6_in_euler_angles_at_equal_numbers_of_components(mocap_
     rows = _rows(text, "### Fig. 6 as the paper ran it")
     assert [int(r[0]) for r in rows] == [40, 30, 20, 10, 5]
     tensor = build_tensor(class_clips(mocap_dir, ("hopBothLegs1hops",), n_actors=3),
-                          representation="euler")
+                          representation="euler", group_size=None)
     for k, centred, uncentred, both in rows:
         for cell, centered in ((centred, True), (uncentred, False)):
             memory, error = (float(x) for x in cell.split(", "))

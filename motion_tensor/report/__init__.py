@@ -301,7 +301,7 @@ def representation_rows(clips: list[Motion], fractions=(1.0, 0.75, 0.5, 0.25)) -
     """
     rows = []
     for representation in ("quaternion", "euler"):
-        tensor = build_tensor(clips, representation=representation)
+        tensor = build_tensor(clips, representation=representation, group_size=PAPER_GROUP_SIZE)
         model = MotionModel(tensor)
         for fraction in fractions:
             rank = max(1, round(fraction * tensor.n_dofs))
@@ -320,7 +320,7 @@ def equal_component_rows(clips: list[Motion], ks=(40, 30, 20, 10, 5)) -> list[di
     (centred, uncentred) and of the multi-mode model with the DOF mode at
     rank ``k`` (which is uncentred PCA) and the frame mode also halved.
     """
-    tensor = build_tensor(clips, representation="euler")
+    tensor = build_tensor(clips, representation="euler", group_size=PAPER_GROUP_SIZE)
     model = MotionModel(tensor)
     half_frames = max(1, round(0.5 * model.full_ranks["frame"]))
     ks = [k for k in ks if k <= tensor.n_dofs]
@@ -797,7 +797,7 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
         notes: list[str] = []
         try:
             clips = class_clips(data, (name,), n_repetitions=3, notes=notes)
-            curves[name] = data_mode_curve(build_tensor(clips, layout="data"))
+            curves[name] = data_mode_curve(build_tensor(clips, layout="data", group_size=PAPER_GROUP_SIZE))
             if len(clips) < 12:
                 fig5_notes.append(f"{name}: only {len(clips)} motions (fewer than the paper's 12)")
         except MotionTensorError as err:  # one unusable class must not sink the whole report
