@@ -44,16 +44,18 @@ def compare_cell(model, clip) -> dict:
 
 
 def comparison_captions(settings, original_side: str | None = None) -> dict:
-    """Role -> caption: clip name, ranks and memory %, E_mot; in a blind pair only "A" and "B"."""
+    """Role -> caption: the clip's name under the original, ranks, memory % and E_mot under the
+    reconstruction (overlaid: one caption of all); in a blind pair only "A" and "B"."""
     if original_side is not None:
         return {"original": original_side, "reconstruction": "B" if original_side == "A" else "A"}
     clip, full = settings.compare_clip, {r.name: r.maximum for r in settings.mode_ranks}
     ranks = " ".join(item for item in settings.compare_ranks.split()
                      if int(item.split("=")[1]) < full.get(item.split("=")[0], 0)) or "full ranks"
-    measured = f"{ranks}  ·  {settings.compare_memory_percent:.1f} % memory\nE_mot {settings.compare_e_mot:.2f}°"
+    memory, error = f"{settings.compare_memory_percent:.1f} % memory", f"E_mot {settings.compare_e_mot:.2f}°"
     if settings.compare_display == 'OVERLAY':
-        return {"original": f"{clip}: original (solid), reconstruction (ghost)\n{measured}"}
-    return {"original": f"{clip}\noriginal", "reconstruction": f"{clip}\n{measured}"}
+        return {"original": f"{clip}\nsolid: original, ghost: {ranks}\n{memory}  ·  {error}"}
+    # short lines, the clip named once: side by side, each caption has half the picture's width
+    return {"original": f"{clip}\noriginal", "reconstruction": f"{ranks}\n{memory}\n{error}"}
 
 
 def _caption(context, role: str, text: str, location) -> None:

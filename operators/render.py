@@ -46,8 +46,11 @@ COMPARE_MATERIALS = ("MotionTensor Original", "MotionTensor Reconstruction", "Mo
 GHOST_ALPHA = 0.45
 #: The camera looks this far down (radians), so the ground plane shows.
 CAMERA_TILT = math.radians(12.0)
-#: Caption letter height as a share of the picture's height.
+#: Caption letter height as a share of the picture's height (captions too wide for their figure's room
+#: are scaled down).
 CAPTION_SIZE = 0.045
+#: Share of a caption's room left empty on either side, so neighbouring captions never touch.
+CAPTION_GAP = 0.1
 
 
 def caption_objects(scene) -> list:
@@ -323,6 +326,7 @@ def _frame_figures(scene, camera, figures, captions, size) -> None:
     ground.materials.append(_material("MotionTensor Ground", (0.8, 0.8, 0.8, 1.0)))
     scene.collection.objects.link(bpy.data.objects.new("MotionTensor Ground", ground))
     ink = _material("MotionTensor Caption", (0.005, 0.005, 0.006, 1.0))
+    labels, centres = [], []
     for figure_points, caption in zip(points, captions):
         text = bpy.data.curves.new("MotionTensor Caption", 'FONT')
         text.body, text.align_x, text.align_y = caption, 'CENTER', 'TOP'
@@ -334,6 +338,26 @@ def _frame_figures(scene, camera, figures, captions, size) -> None:
         place = origin + (centre_u - middle_u) * across + (v.min() - 0.02 * visible - middle_v) * up + view
         label.location, label.rotation_euler = tuple(place), camera.rotation_euler
         scene.collection.objects.link(label)
+        labels.append(label)
+        centres.append(centre_u - middle_u)
+    _fit_captions(scene, labels, centres, camera.data.ortho_scale * min(1.0, width / height))
+
+
+def _fit_captions(scene, labels, centres, picture_width: float) -> None:
+    """Scale the captions down, all alike, until each fits between its neighbours' and the picture's
+    edges (a caption is centred under its figure; ``centres`` across the picture from its middle)."""
+    scene.view_layers[0].update()  # the text objects' sizes are known once evaluated
+    widths = [label.dimensions.x for label in labels]
+    order = np.argsort(centres)
+    room = []
+    for k, at in enumerate(order):
+        left = centres[at] + picture_width / 2.0 if k == 0 else (centres[at] - centres[order[k - 1]]) / 2.0
+        right = picture_width / 2.0 - centres[at] if k == len(order) - 1 \
+            else (centres[order[k + 1]] - centres[at]) / 2.0
+        room.append(2.0 * min(left, right) * (1.0 - CAPTION_GAP))
+    scale = min([1.0] + [space / widths[at] for at, space in zip(order, room) if widths[at] > 0])
+    for label in labels:
+        label.data.size *= max(scale, 0.0)
 
 
 def render_animation(context, figures, captions, target: str, size: tuple[int, int], blind: bool = False,

@@ -242,6 +242,17 @@ def show_result(context, model):
     return target, action
 
 
+def _same_synthesis(target, name: str):
+    """The synthesis Action called ``name`` that ``target`` shows or Build made for it, to rewrite
+    rather than to make ``name.001`` beside it; None: a new Action."""
+    from . import bridge
+    action = bpy.data.actions.get(name)
+    shown = target.animation_data.action if target.animation_data else None
+    if action is None or action.get(bridge.WEIGHTS_PROPERTY) is None:
+        return None
+    return action if action == shown or action.get(RESULT_PROPERTY) == target.name else None
+
+
 def _live_action(target):
     """The Action the live sliders rewrite on ``target`` (kept when other Actions were shown)."""
     current = target.animation_data.action if target.animation_data else None
@@ -312,7 +323,8 @@ class MOTION_TENSOR_OT_synthesize(NeedsModel, bpy.types.Operator):
             if self.weights.strip():
                 set_weights(scene, parse_weights(scene, self.weights))
             target = ensure_target(context, model)
-            action, motion = synthesize_to(scene, target, name=self.action_name or None)
+            name = self.action_name or weights_name(weights_of(scene, working_model(scene)))
+            action, motion = synthesize_to(scene, target, action=_same_synthesis(target, name), name=name)
             self.report({'INFO'}, f"Synthesized {motion.n_frames} frames as {action.name!r} on {target.name}")
             fit_scene_range(self, scene, action)
         return change.result

@@ -155,6 +155,30 @@ def test_the_video_shows_both_figures_in_the_frame_with_captions_and_a_moving_po
     assert np.abs(first - middle).max() > 0.2  # the figures move
 
 
+def _caption_ink(picture):
+    """Columns of the caption band (the bottom third, below the figures) with letters in them."""
+    band = picture[2 * picture.shape[0] // 3:].mean(axis=-1)
+    return (band < np.median(band) - 0.12).any(axis=0)  # darker than the ground, antialiased letters too
+
+
+def test_captions_side_by_side_keep_apart_at_a_small_height(compared, tmp_path):
+    # figures close for their size, as a clip that walks far has them (the picture frames the whole walk)
+    compared.motion_tensor.compare_offset = 0.8
+    assert bpy.ops.motion_tensor.compare(clip_index=0, ranks="frame=12 dof=16") == {'FINISHED'}
+    folder = tmp_path / "frames"
+    assert bpy.ops.motion_tensor.render_comparison(filepath=str(folder) + os.sep, resolution=240) == {'FINISHED'}
+    picture = read_png(folder / "frame_0001.png")[::-1]
+    columns = np.flatnonzero(figure(picture[:picture.shape[0] // 2]).any(axis=0))  # figures against the sky
+    split = columns[np.argmax(np.diff(columns))]
+    left, right = int(columns[columns <= split].mean()), int(columns[columns > split].mean())
+    ink = _caption_ink(picture)
+    runs = np.diff(np.flatnonzero(np.r_[True, ink[left:right], True])) - 1  # ink-free runs between the figures
+    print(f"figures at columns {left} and {right}: captions {runs.max()} px apart at most")
+    # apart by more than the 2 px between letters (overlapping, the old captions left none wider)
+    assert runs.max() >= 6
+    assert ink[left - 5:left + 5].any() and ink[right - 5:right + 5].any()  # both still drawn
+
+
 def test_a_folder_gets_a_png_sequence_of_the_whole_clip(compared, tmp_path):
     folder = tmp_path / "frames"
     assert bpy.ops.motion_tensor.render_comparison(filepath=str(folder) + os.sep, resolution=64) == {'FINISHED'}
@@ -181,8 +205,9 @@ def test_captions_name_the_clip_ranks_memory_and_e_mot_and_toggle(compared):
     captions = {o["motion_tensor_caption"]: o for o in compared.objects if o.get("motion_tensor_caption")}
     assert set(captions) == {"original", "reconstruction"}
     text = captions["reconstruction"].data.body
-    assert settings.compare_clip in text and "dof=8  ·  " in text and "% memory" in text
-    assert f"E_mot {settings.compare_e_mot:.2f}" in text
+    assert captions["original"].data.body == f"{settings.compare_clip}\noriginal"
+    assert text.splitlines() == ["dof=8", f"{settings.compare_memory_percent:.1f} % memory",
+                                 f"E_mot {settings.compare_e_mot:.2f}°"]
     settings.compare_captions = False
     assert all(o.hide_viewport and o.hide_render for o in captions.values())
     settings.compare_captions = True

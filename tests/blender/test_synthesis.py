@@ -116,6 +116,21 @@ def test_rebuilding_reuses_the_action_it_showed(scene):
     assert settings.target.animation_data.action == shown and shown.name.startswith("Synth")
 
 
+def test_synthesize_after_build_rewrites_builds_action_instead_of_a_dot_001(scene):
+    settings = scene.motion_tensor
+    built = settings.target.animation_data.action
+    names = sorted(a.name for a in bpy.data.actions)
+    assert bpy.ops.motion_tensor.synthesize() == {'FINISHED'}  # the sliders as Build left them: the mean
+    assert sorted(a.name for a in bpy.data.actions) == names and settings.target.animation_data.action == built
+    assert not any(a.name.endswith(".001") for a in bpy.data.actions)
+    labels = [item.label for item in settings.weights if item.mode == "style"]
+    assert bpy.ops.motion_tensor.synthesize(weights=f'{{"style": {{"{labels[0]}": 1}}}}') == {'FINISHED'}
+    other = settings.target.animation_data.action
+    assert other != built and len(bpy.data.actions) == len(names) + 1  # other weights: an Action of their own
+    assert bpy.ops.motion_tensor.synthesize(weights=f'{{"style": {{"{labels[0]}": 1}}}}') == {'FINISHED'}
+    assert settings.target.animation_data.action == other and len(bpy.data.actions) == len(names) + 1
+
+
 def test_opening_a_blend_decodes_its_model_before_the_first_slider_moves(scene, store, built_blend):
     store._models.clear()
     store._working.clear()
