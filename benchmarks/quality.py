@@ -22,10 +22,16 @@ hopBothLegs1hops + throwBasketball.  Per model:
     (target: at most 20 % above path-frame warping's).
 
 Path-frame warping (each reference frame took its DTW path's source frames,
-averaged or held) measured on main at 11c5df7 with this script's measures:
-grab + deposit jerk ratio 18.6, alignment 7.17 cm, timing worst -1.9 %;
-hop + throwBasketball jerk ratio 12.8, alignment 8.69 cm, timing worst +3.5 %
-(build times: see the commit that replaced it).
+averaged or held), replaced by the smooth time map, against it on main at
+880c348 (unit-scaled features, common takes): grab + deposit jerk ratio
+8.86 -> 1.23, alignment 13.36 -> 13.29 cm, timing worst -1.3 % both;
+hop + throwBasketball jerk ratio 19.6 -> 9.08 (2.43 -> 1.13 against the clips
+uniformly retimed to the reference's length), alignment 16.51 -> 16.93 cm
+(+2.5 %), timing worst -1.1 % both.  The hop reference is 82 frames, so the
+throwBasketball takes (281-721 frames) play 3-9x faster in their cells, and
+jerk grows with the cube of the speed: uniformly retimed they have 8x the
+jerk of the clips, which no resampling along the path removes.  Warping the
+30 grab + deposit clips takes 145 ms instead of 198.
 
 Usage::
 
@@ -104,6 +110,7 @@ def main() -> int:
     sys.path.insert(0, str(REPO_ROOT))
     from motion_tensor import MotionModel, build_tensor, load_many, motion_quality
     from motion_tensor.__main__ import model_clips, quality_motions, quality_table
+    from motion_tensor.preprocess import resample
 
     folder = Path(args.data) / "hdm05" / "cut_amc"
     if not folder.is_dir():
@@ -128,8 +135,13 @@ def main() -> int:
         source = np.median([q.mean_jerk for m, q in zip(clips, qualities["source clips, 30 Hz"])
                             if m.name in observed])
         warped = np.median([q.mean_jerk for q in qualities["warped cells"]])
+        reference = tensor.reference["source_frames"]
+        retimed = np.median([motion_quality(resample(resample(m, n_frames=reference).copy(
+            fps=tensor.reference["source_fps"]), fps=tensor.fps)).mean_jerk
+            for m in clips if m.name in observed])
         print(f"\njerk: warped cells median {warped:.1f} m/s^3, source clips at 30 Hz {source:.1f}: "
-              f"ratio {warped / source:.2f} (target <= 2)")
+              f"ratio {warped / source:.2f} (target <= 2); the clips uniformly retimed to the "
+              f"reference's length {retimed:.1f}: ratio {warped / retimed:.2f}")
         print(f"alignment: same-style mean joint distance to the reference actor's cell "
               f"{100 * alignment_distance(tensor):.2f} cm")
         deviations = timing_deviations(tensor, model)

@@ -75,14 +75,21 @@ _MAX_SWEEPS = 200
 def source_times(source: Motion, warped: Motion, n_frames: int) -> np.ndarray:
     """Seconds into ``source`` at each of ``n_frames`` frames evenly spanning ``warped``.
 
-    ``warped`` is ``source`` after alignment (its ``metadata["warping_path"]``
-    pairs source frames with its frames; without a path frame for frame).
-    Source frames averaged into one frame count at their mean, except at
-    the ends, which are the clip's first and last frames; a source frame held over several frames advances evenly to the next one, as the
-    warp interpolates it, so the curve rises until the source ends.
+    ``warped`` is ``source`` after alignment: its ``metadata["warping_times"]``
+    (the smooth time map :func:`~motion_tensor.warping.align.warp_to_reference`
+    sampled it along) gives the source frame of each of its frames.  A
+    custom alignment may give only a ``"warping_path"`` pairing source frames
+    with its frames: source frames averaged into one frame then count at
+    their mean, except at the ends, which are the clip's first and last
+    frames, and a source frame held over several frames advances evenly to
+    the next one, so the curve rises until the source ends.  Without either,
+    frame for frame.
     """
+    times = warped.metadata.get("warping_times")
     path = warped.metadata.get("warping_path")
-    if path is None:
+    if times is not None:
+        frame_of = np.asarray(times, dtype=float)
+    elif path is None:
         frame_of = np.arange(warped.n_frames, dtype=float)
     else:
         path = np.asarray(path)

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from motion_tensor.errors import MotionTensorError
-from motion_tensor.rotations import quat_angle, quat_slerp
+from motion_tensor.rotations import make_continuous, quat_angle, quat_slerp
 from motion_tensor.skeleton import Motion, Skeleton
 from motion_tensor.tensor.metrics import rotation_errors
 from motion_tensor.warping import align_motions, dtw_path, multiscale_dtw_path, warp_to_reference
+from motion_tensor.warping.align import SLOWEST_RATE, TIME_MAP_SMOOTHING, time_map
 from tolerances import EPS, angle_tolerance
 
 # q / |q| of a unit quaternion: |q| is 1 within 3u (four squares summed, square root), the
@@ -48,30 +49,61 @@ def test_identity_path_returns_the_motion():
     assert warped.root_translation == pytest.approx(motion.root_translation)
 
 
-def test_merged_frames_are_averaged_and_held_frames_interpolated():
+def test_a_path_that_holds_and_merges_frames_is_followed_smoothly():
+    """Replaces the frame-by-frame warp's pins (merged frames averaged, held frames interpolated):
+    the path now gives a smooth time map, which the motion is sampled along."""
     motion = tiny_motion()
     #   reference: 0     1      2      3      4            5
     path = np.array([[0, 0], [1, 1], [1, 2], [1, 3], [2, 4], [3, 4], [4, 5], [5, 5]])
     warped = warp_to_reference(motion, path, 6, fps=60)
     assert warped.n_frames == 6 and warped.fps == 60
-    x = warped.root_translation[:, 0]
-    assert x == pytest.approx([0, 1, 1 + 1 / 3, 1 + 2 / 3, 2.5, 4.5])
-    q = motion.rotations
-    tolerance = angle_tolerance(INTERPOLATION_ROUNDING)
-    assert angle_difference(warped.rotations[2], quat_slerp(q[1], q[2], 1 / 3)) <= tolerance
-    # the quaternion mean of two rotations about one axis is the half-way rotation
-    assert angle_difference(warped.rotations[4], quat_slerp(q[2], q[3], 0.5)) <= tolerance
+    times = warped.metadata["warping_times"]
+    assert times[0] == 0.0 and times[-1] == 5.0 and np.all(np.diff(times) > 0)
+    assert np.array_equal(warped.metadata["warping_path"], path)
+    assert warped.root_translation[:, 0] == pytest.approx(times)   # x is the frame number
+    q = make_continuous(motion.rotations)
+    k = np.minimum(np.floor(times).astype(int), 4)
+    expected = quat_slerp(q[k], q[k + 1], (times - k)[:, None])
+    assert angle_difference(warped.rotations, expected) <= angle_tolerance(INTERPOLATION_ROUNDING)
     # sign-consistent: flipping the sign of a frame changes nothing
     flipped = motion.copy(rotations=np.where(np.arange(6)[:, None, None] == 3, -q, q))
-    again = warp_to_reference(flipped, path, 6)
-    assert angle_difference(again.rotations, warped.rotations) <= tolerance
+    again = warp_to_reference(flipped, path, 6, fps=60)
+    assert angle_difference(again.rotations, warped.rotations) <= angle_tolerance(INTERPOLATION_ROUNDING)
 
 
-def test_a_frame_closing_an_average_starts_its_run_later():
-    motion = tiny_motion()
-    path = np.array([[0, 0], [1, 0], [1, 1], [2, 2], [3, 3], [4, 4], [5, 5]])
-    x = warp_to_reference(motion, path, 6).root_translation[:, 0]
-    assert x == pytest.approx([0.5, 1.5, 2, 3, 4, 5])
+def staircase_path(times: np.ndarray) -> np.ndarray:
+    """A DTW-like path through the frames nearest a warp ``times`` (reference frame -> source
+    frame): whole-frame steps, with held and skipped frames where the warp is slow or fast."""
+    target = np.round(times).astype(int)
+    path = [(0, 0)]
+    for ref, src in enumerate(target[1:], start=1):
+        a = path[-1][0]
+        while a < src - 1:        # skipped source frames pair with the previous reference frame
+            a += 1
+            path.append((a, ref - 1))
+        path.append((min(src, a + 1) if src > a else a, ref))
+    return np.array(path)
+
+
+def test_the_time_map_follows_a_smooth_warp_through_its_whole_frame_path():
+    n_ref, fps = 240, 120.0
+    s = np.linspace(0.0, 1.0, n_ref)
+    truth = 299 * (s + 0.08 * np.sin(2 * np.pi * s))     # source speed 0.5x .. 1.5x of its mean
+    path = staircase_path(truth)
+    times = time_map(path, 300, n_ref, fps)
+    assert times[0] == 0.0 and times[-1] == 299.0 and np.all(np.diff(times) > 0)
+    # The smoothing damps a speed change of period T by 1 - exp(-2 (pi sigma / T)^2): 4.8 % of
+    # this one's 24-frame swing for T = 2 s, within 2 frames (17 ms) of the truth.
+    damping = 1.0 - np.exp(-2.0 * (np.pi * TIME_MAP_SMOOTHING / 2.0) ** 2)
+    assert np.abs(times - truth).max() < damping * 0.08 * 299 + 0.5 < 2.0
+    # its steps are smooth: the staircase's jumps between steps of 0, 1 and 2 frames are gone
+    assert np.abs(np.diff(times, 2)).max() < 0.1
+    # a straight path stays straight, and a hold longer than the smoothing still advances
+    identity = np.stack([np.arange(50), np.arange(50)], axis=1)
+    assert time_map(identity, 50, 50, fps) == pytest.approx(np.arange(50.0), abs=1e-9)
+    held = np.array([(min(k, 20) if k < 80 else k - 60, k) for k in range(100)])
+    held_times = time_map(held, 40, 100, fps)
+    assert np.all(np.diff(held_times) >= 0.99 * SLOWEST_RATE * 39 / 99)
 
 
 def test_bad_paths_are_rejected():
@@ -93,10 +125,15 @@ def test_align_motions_accepts_arrays_and_callables():
     aligned = align_motions([motion, other], reference=0, features=[features, other_features],
                             group_size=None)
     assert [m.n_frames for m in aligned] == [40, 40]
-    assert aligned[1].rotations == pytest.approx(motion.rotations, rel=0, abs=INTERPOLATION_ROUNDING)
+    # The held frame 19 is spread over the smoothing as a brief slow-down (the frame-by-frame warp
+    # averaged it away exactly): the arm's angle, 0.2 rad per frame, says which frame each shows.
+    shown = np.unwrap(2 * np.arctan2(aligned[1].rotations[:, 1, 3], aligned[1].rotations[:, 1, 0])) / 0.2
+    assert shown[[0, -1]] == pytest.approx([0, 39], abs=1e-9)
+    assert np.abs(shown - np.arange(40)).max() < 1.0 and np.all(np.diff(shown) > 0)
     lookup = {id(motion): features, id(other): other_features}
     again = align_motions([other], reference=motion, features=lambda m: lookup[id(m)], group_size=None)
-    assert again[0].root_translation == pytest.approx(motion.root_translation)
+    assert again[0].root_translation[:, 0] == pytest.approx(aligned[1].root_translation[:, 0])
+    assert np.abs(again[0].root_translation[:, 0] - np.arange(40)).max() < 1.0   # x is the frame
     with pytest.raises(MotionTensorError, match="fps"):
         align_motions([motion, other.copy(fps=60)], features=[features, other_features], group_size=None)
     with pytest.raises(MotionTensorError, match="shape"):
@@ -175,3 +212,21 @@ def test_auto_features_are_the_class_preset_unit_scaled_or_with_the_papers_raw_c
     # "full" keeps its unit-scaled 3-vectors by default
     full = align_motions(clips, features="full")
     assert [m.metadata["warping_group_size"] for m in full] == [3] * 3
+
+
+def test_warped_clips_are_as_smooth_as_their_clips(mocap_dir):
+    """Issue 21 §4: sampled frame by frame along their DTW paths, warped depositFloorR takes had
+    8-20x the jerk of the same takes at 30 Hz unwarped (median 20x); along the smooth time map
+    1-3x (median 1.4x)."""
+    from motion_tensor import load_many, motion_quality
+    from motion_tensor.preprocess import resample
+    files = hdm05_classes(mocap_dir)["depositFloorR"]
+    clips = load_many([files[0], files[3], files[6], files[9]])      # actors bd, bk, dg, mm
+    aligned = align_motions(clips)
+    ratios = [motion_quality(resample(warped, fps=30)).mean_jerk
+              / motion_quality(resample(clip, fps=30)).mean_jerk
+              for clip, warped in zip(clips[1:], aligned[1:])]
+    assert np.median(ratios) <= 2.0, ratios
+    for clip, warped in zip(clips, aligned):
+        times = warped.metadata["warping_times"]
+        assert times[0] == 0 and times[-1] == clip.n_frames - 1 and np.all(np.diff(times) > 0)

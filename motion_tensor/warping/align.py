@@ -2,8 +2,11 @@
 
 A warping path pairs frames of a motion (column 0) with frames of a reference
 (column 1).  :func:`warp_to_reference` turns the motion into one frame per
-reference frame; :func:`align_motions` computes the paths for a set of clips
-on physics features with the multiscale DTW of :mod:`.dtw` and warps them all.
+reference frame, sampled along a smooth time map through the path
+(:func:`time_map`), not frame by frame: a path drops, holds and merges whole
+frames, which would show as stutter.  :func:`align_motions` computes the paths
+for a set of clips on physics features with the multiscale DTW of :mod:`.dtw`
+and warps them all.
 
 Examples
 --------
@@ -13,8 +16,11 @@ Examples
 >>> clip = Motion(skel, fps=30, root_translation=np.arange(4.0)[:, None] * [1, 0, 0],
 ...               rotations=np.tile([1.0, 0, 0, 0], (4, 1, 1)))
 >>> path = np.array([[0, 0], [1, 1], [1, 2], [2, 3], [3, 3]])   # frame 1 held, 2 and 3 merged
->>> warp_to_reference(clip, path, 4).root_translation[:, 0]
-array([0. , 1. , 1.5, 2.5])
+>>> warped = warp_to_reference(clip, path, 4)
+>>> warped.metadata["warping_times"].round(3)   # 0.1 s of smoothing irons out the hold and merge
+array([0.   , 0.996, 1.996, 3.   ])
+>>> warped.root_translation[:, 0].round(3)
+array([0.   , 0.996, 1.996, 3.   ])
 """
 
 from __future__ import annotations
@@ -22,16 +28,18 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from ..errors import MotionTensorError
-from ..rotations import align_signs, make_continuous, quat_normalize, quat_slerp
+from ..rotations import make_continuous, quat_normalize, quat_slerp
 from ..skeleton import Motion
 from .dtw import multiscale_dtw_path
 
-__all__ = ["warp_to_reference", "align_motions"]
+__all__ = ["warp_to_reference", "align_motions", "time_map", "TIME_MAP_SMOOTHING"]
 
 
 def _check_path(path, n_motion: int, n_reference: int, name: str) -> np.ndarray:
+    """``path`` as an int64 array, checked to run from ``(0, 0)`` to both ends in unit steps."""
     path = np.asarray(path)
     if path.ndim != 2 or path.shape[1] != 2 or path.dtype.kind not in "iu":
         raise MotionTensorError(f"warp_to_reference {name!r}: the path must be a (K, 2) integer "
@@ -47,16 +55,80 @@ def _check_path(path, n_motion: int, n_reference: int, name: str) -> np.ndarray:
     return path.astype(np.int64)
 
 
+#: Standard deviation, in seconds, of the Gaussian that smooths a warping path's time map.  A
+#: DTW path steps by whole frames, dropping, holding or merging them, which a clip sampled along
+#: it shows as stutter (13x the jerk of the clips on the shared HDM05 models).  More smoothing
+#: removes more of it but also of the warp itself, which a short clip's fast movements need:
+#: at 0.05 s the warped cells of grab + deposit keep 3.5x the jerk of their clips, at 0.1 s 2.0x,
+#: at 0.15 s 1.6x; a known warp of a hop (speed changes of period 0.27 s) is recovered within
+#: 0.34, 0.87 and 1.47 deg of the clip (benchmarks/quality.py, tests/test_align.py).
+TIME_MAP_SMOOTHING = 0.1
+
+#: The slowest a warped motion runs, as a share of its mean rate along the reference: a path
+#: holding a source frame longer than the smoothing would stop the clip; just above zero, the time
+#: map increases strictly while keeping the hold.
+SLOWEST_RATE = 0.05
+
+
+def _smooth(staircase: np.ndarray, fps: float) -> np.ndarray:
+    """``staircase`` smoothed by a Gaussian of :data:`TIME_MAP_SMOOTHING` seconds, after an odd
+    reflection about both ends (which keeps the ends and a straight line where they are)."""
+    sigma = TIME_MAP_SMOOTHING * fps
+    reach = int(np.ceil(4.0 * sigma))        # gaussian_filter1d's kernel reaches 4 sigma
+    padded = np.pad(staircase, reach, mode="reflect", reflect_type="odd")
+    return gaussian_filter1d(padded, sigma, mode="nearest")[reach:len(padded) - reach]
+
+
+def time_map(path, n_motion: int, n_frames: int, fps: float) -> np.ndarray:
+    """The source frame (fractional) shown at each reference frame, smooth and strictly increasing.
+
+    Each reference frame first takes the mean of the motion frames the path pairs with it; the
+    ends are the motion's first and last frames.  That staircase is smoothed by a Gaussian of
+    :data:`TIME_MAP_SMOOTHING` seconds (``fps``: the reference's rate) after an odd reflection
+    about both ends, which keeps the ends where they are and a straight map straight; then every
+    step is raised to at least :data:`SLOWEST_RATE` of the mean step, the excess taken
+    proportionally from the faster steps, so that the map rises strictly from the first frame to
+    the last.
+
+    Parameters
+    ----------
+    path : array_like of int, shape (K, 2)
+        ``(motion frame, reference frame)`` pairs, as :func:`warp_to_reference` takes them.
+    n_motion, n_frames : int
+        Frames of the motion and of the reference.
+    fps : float
+        The reference's rate.
+
+    Returns
+    -------
+    ndarray, shape (n_frames,)
+    """
+    path = _check_path(path, n_motion, n_frames, "")
+    counts = np.bincount(path[:, 1], minlength=n_frames)
+    staircase = np.bincount(path[:, 1], weights=path[:, 0], minlength=n_frames) / counts
+    last = float(n_motion - 1)
+    if n_frames == 1:
+        return staircase
+    staircase[[0, -1]] = 0.0, last
+    smooth = _smooth(staircase, fps)
+    if last == 0.0:
+        return np.zeros(n_frames)
+    slowest = SLOWEST_RATE * last / (n_frames - 1)
+    excess = np.maximum(np.diff(smooth), slowest) - slowest
+    steps = slowest + excess * ((last - slowest * (n_frames - 1)) / excess.sum())
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    times[-1] = last
+    return times
+
+
 def warp_to_reference(motion: Motion, path, n_frames: int, fps: float | None = None) -> Motion:
     """The motion on a reference's time axis, one frame per reference frame.
 
-    Where several motion frames map to one reference frame (the motion is
-    faster there), their rotations are averaged per joint (sign-consistent
-    quaternion mean) and their root translations and offsets are averaged.
-    Where one motion frame maps to ``r`` consecutive reference frames (the
-    motion is slower), those frames advance uniformly from it towards the
-    next motion frame, at fractions ``0, 1/r, ..., (r-1)/r``, by slerp for
-    rotations and linearly for translation; the last motion frame is held.
+    The path gives a smooth, strictly increasing time map (:func:`time_map`),
+    and the motion is sampled at its fractional frames, by slerp between
+    neighbouring frames for rotations and linearly for root translation and
+    offsets, as :func:`motion_tensor.preprocess.resample` does: so the warped
+    motion is as smooth as the clip, however the path steps.
 
     Parameters
     ----------
@@ -68,57 +140,33 @@ def warp_to_reference(motion: Motion, path, n_frames: int, fps: float | None = N
     n_frames : int
         Frames of the reference.
     fps : float, optional
-        Rate of the result (the reference's); defaults to the motion's.
+        Rate of the result (the reference's); defaults to the motion's.  The
+        time map's smoothing is in seconds at this rate.
 
     Returns
     -------
     Motion
-        ``n_frames`` frames; ``metadata["warping_path"]`` keeps the path.
+        ``n_frames`` frames; ``metadata["warping_path"]`` keeps the path and
+        ``metadata["warping_times"]`` the time map (the motion's frame shown at
+        each frame).
     """
     path = _check_path(path, motion.n_frames, int(n_frames), motion.name)
-    source, target = path[:, 0], path[:, 1]
-    group_start = np.flatnonzero(np.r_[True, target[1:] != target[:-1]])   # one group per ref frame
-    group_size = np.diff(np.r_[group_start, len(path)])
-    first_frame = source[group_start]
-    q = make_continuous(quat_normalize(motion.rotations), axis=0)
+    rate = motion.fps if fps is None else float(fps)
+    times = time_map(path, motion.n_frames, int(n_frames), rate)
     last = motion.n_frames - 1
+    k = np.minimum(np.floor(times).astype(np.int64), max(last - 1, 0))
+    following = np.minimum(k + 1, last)
+    fraction = times - k
+    q = make_continuous(quat_normalize(motion.rotations), axis=0)
 
-    # Reference frames shared with no other motion frame: fractional times within the frame's run.
-    single = group_size == 1
-    run_start = np.r_[True, first_frame[1:] != first_frame[:-1]] | ~single
-    run_id = np.cumsum(run_start) - 1
-    run_len = np.bincount(run_id, weights=single)[run_id]
-    position = np.arange(len(first_frame)) - np.flatnonzero(run_start)[run_id]
-    # a run whose frame also closed the previous (averaged) group starts one step later
-    group_last = source[group_start + group_size - 1]
-    shared = (np.r_[False, group_last[:-1] == first_frame[1:]] & run_start)[np.flatnonzero(run_start)]
-    shared = shared[run_id].astype(float)
-    frac = np.where(single & (first_frame < last),
-                    (position + shared) / np.maximum(run_len + shared, 1), 0.0)
-    nxt = np.minimum(first_frame + 1, last)
-
-    # Groups of several motion frames: means aligned to the group's first frame.
-    members = q[source]
-    members = align_signs(members, q[first_frame][np.repeat(np.arange(len(group_start)),
-                                                            group_size)])
-    mean_q = quat_normalize(np.add.reduceat(members, group_start, axis=0))
-
-    rotations = np.where(single[:, None, None],
-                         quat_slerp(q[first_frame], q[nxt], frac[:, None]), mean_q)
-
-    def combine(x):
-        shape = (-1,) + (1,) * (x.ndim - 1)
-        mean = np.add.reduceat(x[source], group_start, axis=0) / group_size.reshape(shape)
-        interpolated = x[first_frame] + (x[nxt] - x[first_frame]) * frac.reshape(shape)
-        return np.where(single.reshape(shape), interpolated, mean)
+    def lerp(x):
+        return x[k] + (x[following] - x[k]) * fraction.reshape((-1,) + (1,) * (x.ndim - 1))
 
     return motion.copy(
-        fps=motion.fps if fps is None else float(fps),
-        rotations=rotations,
-        root_translation=combine(motion.root_translation),
-        offsets=None if motion.offsets is None else combine(motion.offsets),
-        metadata={**motion.metadata, "warping_path": path},
-    )
+        fps=rate, rotations=quat_slerp(q[k], q[following], fraction[:, None]),
+        root_translation=lerp(motion.root_translation),
+        offsets=None if motion.offsets is None else lerp(motion.offsets),
+        metadata={**motion.metadata, "warping_path": path, "warping_times": times})
 
 
 def _is_spec(features) -> bool:
