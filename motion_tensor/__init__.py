@@ -16,7 +16,8 @@ from .formats import (
     read_asf, skeleton_file_filter,
 )
 from .warping import align_motions, cost_matrix, dtw_path, multiscale_dtw_path, warp_to_reference
-from .preprocess import normalize_root, orientation_filter, preprocess, resample
+from .preprocess import (Glitch, find_glitches, normalize_root, orientation_filter, preprocess, repair_glitches,
+                         resample)
 from .physics import (
     blended_contacts, cell_contacts, center_of_mass, com_acceleration, find_landmarks, fix_foot_skate,
     flight_phases, foot_contacts, foot_skate, motion_features, segment_angular_momenta, segment_map,
@@ -24,8 +25,8 @@ from .physics import (
 )
 from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
 from .tensor import (
-    MotionModel, MotionTensor, TakeSelection, build_tensor, choose_takes, e_mot, e_total, hosvd, load_model,
-    memory_percent, pca_baseline,
+    MotionModel, MotionTensor, TakeSelection, build_report, build_tensor, choose_takes, e_mot, e_total, hosvd,
+    load_model, memory_percent, pca_baseline,
 )
 from .synthetic import synthetic_motions
 from .quality import MotionQuality, motion_quality
@@ -48,12 +49,14 @@ __all__ = [
     "load", "load_many", "read_asf", "read_amc",
     "FORMATS", "FileFormat", "format_of", "clip_file_filter", "skeleton_file_filter", "SkeletonCache",
     "cost_matrix", "dtw_path", "multiscale_dtw_path", "warp_to_reference", "align_motions",
-    "orientation_filter", "normalize_root", "resample", "preprocess",
+    "orientation_filter", "normalize_root", "resample", "preprocess", "Glitch", "find_glitches",
+    "repair_glitches",
     "segment_map", "center_of_mass", "com_acceleration", "segment_angular_momenta",
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
     "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
-    "build_tensor", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel", "load_model", "memory_percent",
+    "build_tensor", "build_report", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel",
+    "load_model", "memory_percent",
     "e_mot", "e_total", "pca_baseline", "synthetic_motions", "motion_quality", "MotionQuality",
     "RATING_SCALE", "parse_rank_settings", "rating_session", "model_clips", "RatingSession", "load_session",
     "session_rows", "write_ratings_csv", "read_ratings_csv", "key_path", "write_rating_sheet",

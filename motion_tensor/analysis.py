@@ -139,6 +139,9 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
     name = motion.name or "<clip>"
     tensor.checked_skeleton(motion.skeleton)
     preparation = tensor.reference.get("preparation")
+    if preparation is not None and preparation.get("repair_glitches"):
+        from .glitches import repair_glitches
+        motion = repair_glitches(motion)
     if preparation is None:
         raise MotionTensorError(f"clip {name!r}: the model's tensor does not record how its clips "
                                 "were prepared (built before analysis existed); rebuild the model")
@@ -167,8 +170,13 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
     if aligned.n_frames != tensor.n_frames:
         aligned = resample(aligned, n_frames=tensor.n_frames)
     codec = tensor.codec
-    reference_code = tensor.cell_data(_reference_index(tensor))
-    data = codec.align_to(codec.encode(aligned)[None], reference_code)[0]
+    if codec.kind == "quaternion":   # signs and calibration as the tensor's cells were made consistent
+        from .tensor.build import consistent_quaternions, mean_tracks
+        rotations, _, _ = consistent_quaternions(aligned.rotations[None], [aligned.skeleton],
+                                                 mean=mean_tracks(tensor.all_rotations()[tensor.observed]))
+        data = codec.encode(aligned.copy(rotations=rotations[0]))
+    else:
+        data = codec.align_to(codec.encode(aligned)[None], tensor.cell_data(_reference_index(tensor)))[0]
     return data, source_times(clip, warped, tensor.n_frames), warped.metadata.get("root_normalization")
 
 

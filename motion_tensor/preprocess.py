@@ -42,8 +42,11 @@ from .physics.facing import facing_direction, heading_angle, up_rotation
 from .rotations import (quat_apply, quat_conjugate, quat_exp, quat_log, quat_multiply,
                         quat_normalize, quat_slerp, make_continuous)
 from .skeleton import Motion
+# Capture glitches are repaired before everything else; their module holds the geometry.
+from .glitches import Glitch, find_glitches, repair_glitches
 
-__all__ = ["orientation_filter", "normalize_root", "resample", "preprocess"]
+__all__ = ["orientation_filter", "normalize_root", "resample", "preprocess", "Glitch", "find_glitches",
+           "repair_glitches"]
 
 #: The binomial mask Lee & Shin (2002) use as their example.
 DEFAULT_MASK = (1, 4, 6, 4, 1)

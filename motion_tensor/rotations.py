@@ -27,7 +27,7 @@ __all__ = [
     "quat_multiply", "quat_apply", "quat_to_matrix", "matrix_to_quat",
     "quat_log", "quat_exp", "quat_slerp", "quat_mean", "align_signs",
     "make_continuous", "quat_angle", "euler_to_quat", "quat_to_euler",
-    "quat_to_spinor", "spinor_to_quat",
+    "quat_to_spinor", "spinor_to_quat", "axis_angle_quat", "swing_twist", "twist_angle",
 ]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -185,6 +185,37 @@ def quat_angle(a: np.ndarray, b: np.ndarray, degrees: bool = False) -> np.ndarra
     dot = np.abs(np.sum(quat_normalize(a) * quat_normalize(b), axis=-1))
     angle = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
     return np.degrees(angle) if degrees else angle
+
+
+def axis_angle_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions turning by ``angle`` (radians, ``(...)``) about unit ``axis`` ``(..., 3)``, broadcasting."""
+    axis, half = np.broadcast_arrays(np.asarray(axis, dtype=float),
+                                     0.5 * np.asarray(angle, dtype=float)[..., None])
+    return np.concatenate([np.cos(half[..., :1]), np.sin(half) * axis], axis=-1)
+
+
+def twist_angle(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """The signed angle (radians, in (-pi, pi]) that ``q`` turns about the unit ``axis``.
+
+    The angle of the twist of :func:`swing_twist`; the same for ``q`` and ``-q``.
+    """
+    q = np.asarray(q, dtype=float)
+    along = np.einsum("...i,...i->...", q[..., 1:], np.asarray(axis, dtype=float))
+    angle = 2.0 * np.arctan2(along, q[..., 0])
+    return np.where(angle > np.pi, angle - 2 * np.pi, np.where(angle <= -np.pi, angle + 2 * np.pi, angle))
+
+
+def swing_twist(q: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(swing, twist)`` with ``q = swing * twist``: ``twist`` turns about ``axis``, ``swing`` about an axis
+    perpendicular to it.
+
+    ``axis`` is a unit vector in the frame ``q`` acts on (for a joint's local
+    rotation, its bone direction in the joint's own frame), so the twist is
+    applied first and leaves the bone where it is.  A half turn about a
+    perpendicular axis has no defined twist; it gets the identity.
+    """
+    twist = axis_angle_quat(np.broadcast_to(axis, np.shape(q)[:-1] + (3,)), twist_angle(q, axis))
+    return quat_multiply(q, quat_conjugate(twist)), twist
 
 
 def _levi_civita(i: int, j: int) -> float:

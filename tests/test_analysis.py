@@ -101,7 +101,8 @@ def test_model_files_keep_the_warping_curves_and_old_ones_say_to_rebuild(synthet
     buffer.seek(0)
     loaded = load_model(buffer)
     np.testing.assert_array_equal(loaded.tensor.warp_times, synthetic_model.tensor.warp_times)
-    assert loaded.tensor.reference["preparation"] == {"align": None, "features": "full"}
+    assert loaded.tensor.reference["preparation"] == {"align": None, "features": "full",
+                                                       "repair_glitches": True}  # new clips get repaired too
     arrays = synthetic_model._arrays()
     del arrays["warp_times"]
     old = io.BytesIO()

@@ -12,10 +12,12 @@ Two representations of a pose are supported:
 ``"quaternion"``
     4 numbers per rotating joint (the root included, DOF-less joints such as
     HDM05's hip joints left out) followed by the 3 root-translation
-    coordinates in metres: 4 * 29 + 3 = 119 for HDM05.  Quaternion signs are
-    made continuous in time on the reference and every other clip is
-    aligned to the reference per joint and frame, so that q and -q (the same
-    rotation) never average to zero.
+    coordinates in metres: 4 * 29 + 3 = 119 for HDM05.  Each clip's
+    quaternions are continuous in time, a joint on another calibration
+    (turned more than 120° about its bone from the other clips') is turned
+    back with its limb kept in place, and each clip gets one sign per joint
+    against a robust mean of all clips (:func:`consistent_quaternions`), so
+    that a blend never passes through a near-zero quaternion.
 ``"euler"``
     The file's DOFs: root translation, then per rotating joint its rotation
     channels in file order, in radians (HDM05: 62).  ASF joints are decoded
@@ -47,8 +49,9 @@ import numpy as np
 
 from ..analysis import source_times
 from ..errors import MissingCellsError, MotionTensorError
-from ..rotations import (align_signs, euler_to_quat, make_continuous, quat_conjugate,
-                         quat_multiply, quat_normalize, quat_to_euler)
+from ..glitches import bone_axes, repair_glitches as repaired_clip
+from ..rotations import (axis_angle_quat, euler_to_quat, make_continuous, quat_angle,
+                         quat_conjugate, quat_multiply, quat_normalize, quat_to_euler, twist_angle)
 from ..skeleton import Motion, Skeleton
 from ..physics.features import feature_preset_for
 from ..preprocess import normalize_root, orientation_filter, resample
@@ -56,7 +59,8 @@ from ..retarget import find_bone_map, retarget as retarget_motion
 from .decomposition import impute_missing
 from .takes import choose_takes
 
-__all__ = ["build_tensor", "MotionTensor", "Representation"]
+__all__ = ["build_tensor", "MotionTensor", "Representation", "consistent_quaternions", "mean_tracks",
+           "build_report"]
 
 TECHNICAL_MODES = {"frame_dof": ("frame", "dof"), "data": ("data",)}
 REPRESENTATIONS = ("quaternion", "euler")
@@ -133,27 +137,17 @@ class Representation:
         return np.concatenate([motion.root_translation, angles], axis=1)
 
     def align_to(self, encoded: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Make encoded clips ``(..., F, D)`` consistent with an encoded reference ``(F, D)``.
+        """Euler encodings ``(..., F, D)`` shifted by whole turns to an encoded reference's ``(F, D)`` branch.
 
-        Quaternions: signs flipped per joint and frame to the reference's
-        hemisphere.  Euler angles: each DOF shifted by whole turns to the
-        reference's branch (by its mean difference over frames).
+        Each DOF by its mean difference over frames.  Quaternion encodings are made consistent
+        on the rotations instead (:func:`consistent_quaternions`).
         """
         if self.kind == "quaternion":
-            rot = self._quaternion_block(encoded)
-            ref = self._quaternion_block(reference)
-            aligned = align_signs(rot, ref).reshape(encoded.shape[:-1] + (-1,))
-            return np.concatenate([aligned, encoded[..., -3:]], axis=-1)
+            raise MotionTensorError("align_to shifts Euler angles; quaternion clips are made consistent "
+                                    "with consistent_quaternions")
         turns = np.round(np.mean(reference[..., 3:] - encoded[..., 3:], axis=-2, keepdims=True)
                          / (2 * np.pi))
         return np.concatenate([encoded[..., :3], encoded[..., 3:] + 2 * np.pi * turns], axis=-1)
-
-    def make_reference_continuous(self, encoded: np.ndarray) -> np.ndarray:
-        """The reference's encoding with quaternion signs continuous over frames."""
-        if self.kind != "quaternion":
-            return encoded
-        rot = make_continuous(self._quaternion_block(encoded), axis=0)
-        return np.concatenate([rot.reshape(encoded.shape[0], -1), encoded[:, -3:]], axis=1)
 
     def _quaternion_block(self, encoded: np.ndarray) -> np.ndarray:
         return encoded[..., :4 * len(self.joints)].reshape(encoded.shape[:-1] + (len(self.joints), 4))
@@ -420,6 +414,103 @@ def _named_features(features) -> bool:
                                          and all(isinstance(f, str) for f in features))
 
 
+#: Degrees about its bone from which a clip's joint is taken to sit on another calibration than the
+#: other clips' (an actor's, not a motion's): issue 21 found 160-180° on HDM05, motions within 90°.
+CALIBRATION_TWIST = 120.0
+
+
+def mean_tracks(rotations: np.ndarray) -> np.ndarray:
+    """A robust per-frame mean of each joint over clips ``(n, F, J, 4)`` (each continuous in time).
+
+    Per joint, the clip closest to all others (the medoid, by mean ``|<q_a, q_b>|``) sets the
+    signs, one per clip, and the mean is taken over the clips within 120° of it, so that clips on
+    another calibration do not pull it.
+    """
+    by_frame = rotations.transpose(1, 2, 0, 3)                                               # (F, J, n, 4)
+    closeness = np.abs(by_frame @ by_frame.transpose(0, 1, 3, 2)).mean(axis=0).transpose(1, 2, 0)  # (n, n, J)
+    medoid = np.argmax(closeness.sum(axis=1), axis=0)                                        # (J,)
+    joints = np.arange(rotations.shape[2])
+    reference = rotations[medoid, :, joints].transpose(1, 0, 2)                              # (F, J, 4)
+    signs = np.sign(np.einsum("nfjc,fjc->nj", rotations, reference))
+    signs[signs == 0] = 1.0
+    near = closeness[medoid, :, joints].T >= np.cos(np.radians(CALIBRATION_TWIST / 2))      # (n, J)
+    return quat_normalize(np.einsum("nj,nfjc->fjc", signs * near, rotations))
+
+
+def _turn_back(q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, joint: int, angle: float,
+               mean: np.ndarray, rotating: np.ndarray) -> None:
+    """Turn ``joint`` of one clip ``q (F, J, 4)`` by ``-angle`` about its bone, its limb kept in place.
+
+    Each rotating child either keeps its world orientation or hands the turn on about its own bone
+    (its limb's points stay either way): whichever is nearer the other clips' ``mean``.
+    """
+    correction = axis_angle_quat(axes[joint], angle)
+    q[:, joint] = quat_multiply(q[:, joint], quat_conjugate(correction))
+    for child in skeleton.children(joint):
+        if not rotating[child]:
+            continue
+        kept = quat_multiply(correction, q[:, child])
+        candidates = [(kept, False)]
+        if axes[child].any():
+            candidates.append((quat_multiply(kept, quat_conjugate(axis_angle_quat(axes[child], angle))), True))
+        distances = [float(quat_angle(c, mean[:, child]).mean()) for c, _ in candidates]
+        rotations, handed_on = candidates[int(np.argmin(distances))]
+        q[:, child] = rotations
+        if handed_on:
+            _turn_back(q, skeleton, axes, child, angle, mean, rotating)
+
+
+def consistent_quaternions(rotations: np.ndarray, skeletons: Sequence[Skeleton], mean: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, list[list[tuple[str, float]]], np.ndarray]:
+    """Clips' local rotations ``(n, F, J, 4)`` made blendable: continuous, on one calibration, one sign.
+
+    1. each clip's track continuous in time (no sign change between neighbouring frames);
+    2. a joint that sits more than :data:`CALIBRATION_TWIST` degrees about its bone from the
+       robust mean of all clips (:func:`mean_tracks`; or ``mean`` given, e.g. a tensor's) is
+       turned back by its mean offset, its limb kept where it is (:func:`_turn_back`);
+    3. each clip gets one sign per joint, the one nearer the mean over all its frames.
+
+    Never per frame against one reference clip: a blend of two clips then passes through no
+    near-zero quaternion.  Returns the rotations, per clip the ``(joint, degrees)`` turned back,
+    and the mean.
+    """
+    q = make_continuous(quat_normalize(rotations), axis=1)
+    if mean is None:
+        mean = mean_tracks(q)
+    rotating = np.zeros(q.shape[2], bool)
+    rotating[skeletons[0].rotating_joints()] = True
+    axes_of = {}
+    for skeleton in skeletons:
+        if id(skeleton) not in axes_of:
+            axes = bone_axes(skeleton)
+            # Only joints whose children all rotate: a turn handed on must have somewhere to go.
+            axes[[j for j in range(skeleton.n_joints) if not rotating[j]
+                  or not all(rotating[c] for c in skeleton.children(j))]] = 0.0
+            axes_of[id(skeleton)] = axes
+    clip_axes = np.stack([axes_of[id(s)] for s in skeletons])                       # (n, J, 3)
+
+    def calibration_offsets(clips) -> np.ndarray:
+        """Per clip and joint, the circular mean over frames of its turn about the bone from the mean."""
+        offsets = quat_multiply(quat_conjugate(mean), q[clips])
+        return np.angle(np.exp(1j * twist_angle(offsets, clip_axes[clips, None])).mean(axis=1))
+
+    limit = np.radians(CALIBRATION_TWIST)
+    turned = [[] for _ in skeletons]
+    for k in np.flatnonzero((np.abs(calibration_offsets(slice(None))) > limit).any(axis=1)):
+        skeleton, axes = skeletons[k], clip_axes[k]
+        angles = calibration_offsets([k])[0]
+        for j in range(q.shape[2]):   # parents first: a turn handed on changes the children's offsets
+            if abs(angles[j]) > limit and axes[j].any():
+                _turn_back(q[k], skeleton, axes, j, float(angles[j]), mean, rotating)
+                if not any(name == skeleton.names[skeleton.parents[j]] for name, _ in turned[k]):
+                    # a child turned after its parent is the same calibration, reported once
+                    turned[k].append((skeleton.names[j], round(float(np.degrees(angles[j])), 1)))
+                angles = calibration_offsets([k])[0]
+    signs = np.sign(np.einsum("nfjc,fjc->nj", q, mean))
+    signs[signs == 0] = 1.0
+    return q * signs[:, None, :, None], turned, mean
+
+
 def _paper_alignment(motions: list[Motion], reference: int, features,
                      group_size: int | None | str) -> list[Motion]:
     """The paper's preprocessing up to the warping (§4.2): filter, time-warp to the reference, root-normalise.
@@ -440,7 +531,8 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                  align: Callable[[list[Motion], int], list[Motion]] | str | None = "dtw",
                  impute_ranks: Sequence[int | None] | None = None, *,
                  skeleton: Skeleton | None = None, retarget: bool = True,
-                 group_size: int | None | str = 3, takes: str = "common") -> MotionTensor:
+                 group_size: int | None | str = 3, takes: str = "common",
+                 repair_glitches: bool = True) -> MotionTensor:
     """Stack labelled motions into a :class:`MotionTensor`.
 
     Parameters
@@ -515,6 +607,17 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         (clip name: source root joint) and ``reference["bone_maps"]`` gives the
         map's summary per source rig.  False refuses clips on another layout than the
         first clip's.
+    repair_glitches : bool
+        Take capture glitches out of each clip first, at its own rate
+        (:func:`motion_tensor.repair_glitches`); ``reference["repairs"]`` lists
+        them per clip (:meth:`Glitch.to_dict <motion_tensor.glitches.Glitch.to_dict>`).
+
+    Quaternion tensors make each clip's track continuous, turn a joint that
+    sits more than 120° about its bone from the other clips' back (its limb
+    kept where it is; ``reference["aligned_twists"]`` lists clip: [joint,
+    degrees]) and give each cell one sign per joint, against a robust mean of
+    all cells (:func:`consistent_quaternions`).  :func:`build_report` puts
+    both in words.
 
     Returns
     -------
@@ -553,6 +656,11 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                                 "reference or pass takes='all'")
     reference_index = selection.kept.index(reference_index)
     motions = [motions[i] for i in selection.kept]
+    repairs = {}
+    if repair_glitches:
+        motions = [repaired_clip(m) for m in motions]
+        repairs = {m.name: m.metadata["glitches_repaired"] for m in motions
+                   if m.metadata.get("glitches_repaired")}
 
     if retarget:
         motions, retargeted, bone_maps = _onto_one_skeleton(
@@ -605,8 +713,14 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                                 f"{sorted(lengths)}; align them or pass align='dtw'")
 
     codec = Representation(first, representation)
-    reference_code = codec.make_reference_continuous(codec.encode(aligned[reference_index]))
-    encoded = codec.align_to(np.stack([codec.encode(m) for m in aligned]), reference_code)
+    turned = []
+    if representation == "quaternion":
+        rotations, turned, _ = consistent_quaternions(np.stack([m.rotations for m in aligned]),
+                                                      [m.skeleton for m in aligned])
+        encoded = np.stack([codec.encode(m.copy(rotations=r)) for m, r in zip(aligned, rotations)])
+    else:
+        encoded = codec.align_to(np.stack([codec.encode(m) for m in aligned]),
+                                 codec.encode(aligned[reference_index]))
     frames = encoded.shape[1]
     stacked = np.zeros((frames, codec.n_dofs) + grid)
     cell_axes = tuple(np.array(cell_of).T)
@@ -637,7 +751,11 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         reference_info["bone_maps"] = bone_maps
     reference_info["preparation"] = {
         "align": align if align in ("dtw", None) else "custom",
-        "features": features if _named_features(features) else None}
+        "features": features if _named_features(features) else None,
+        "repair_glitches": bool(repair_glitches)}
+    reference_info["repairs"] = repairs
+    reference_info["aligned_twists"] = {m.name: [list(t) for t in turns]
+                                        for m, turns in zip(motions, turned) if turns}
     if align == "dtw":   # how the warping weighed the features, for clips aligned later
         reference_info["preparation"]["group_size"] = warped[reference_index].metadata[
             "warping_group_size"]
@@ -652,6 +770,34 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                         fps=aligned[reference_index].fps, observed=observed,
                         reference=reference_info, names=names, warp_times=warp_times,
                         reference_motion=reference_motion)
+
+
+def _clip_group(name: str) -> str:
+    """``HDM_bd_hopBothLegs1hops_*`` for ``HDM_bd_hopBothLegs1hops_001_120``: the clip name up to its take."""
+    parts = name.split("_")
+    numbered = [k for k, part in enumerate(parts) if part.isdigit()]
+    return "_".join(parts[:numbered[0]]) + "_*" if numbered and numbered[0] > 0 else name
+
+
+def build_report(tensor: MotionTensor) -> list[str]:
+    """What building the tensor changed in its clips, one line per clip (or group of takes).
+
+    ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``;
+    ``"HDM_bd_hopBothLegs1hops_*: lwrist turned ~160° about the bone against the other clips; aligned"``.
+    """
+    lines = []
+    for name, glitches in tensor.reference.get("repairs", {}).items():
+        lines.append(f"{name}: " + "; ".join(
+            f"{g['joint']} {g['kind']}, frames {g['start']}–{g['stop']}" for g in glitches) + ", repaired")
+    groups: dict[tuple[str, str], dict[str, float]] = {}
+    for name, turns in tensor.reference.get("aligned_twists", {}).items():
+        for joint, degrees in turns:
+            groups.setdefault((_clip_group(name), joint), {})[name] = abs(float(degrees))
+    for (group, joint), clips in groups.items():
+        angles = list(clips.values())
+        lines.append(f"{group if len(clips) > 1 else next(iter(clips))}: {joint} turned ~{np.mean(angles):.0f}° about the bone against the other "
+                     f"clips; aligned")
+    return lines
 
 
 def _refuse_other_layouts(motions: list[Motion], representation: str) -> None:

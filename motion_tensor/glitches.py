@@ -1,0 +1,485 @@
+"""Capture glitches: a joint that turns faster than a body can, and back (issue 21 §2).
+
+Optical capture solvers sometimes put a joint on the wrong branch for a few
+frames: HDM05's ``HDM_bk_depositFloorR_007`` turns ``rfemur`` 180° about the
+thigh at frame 138 and back at 206 while ``rtibia`` bends the knee the other
+way (a 54° step), so the knee stays where it is but the foot turns round; a
+hand flips over for six frames; a shoulder hands its twist to the forearm in
+three frames.  No body turns a joint by more than 45° in one 1/120 s capture
+frame (:data:`MAX_TURN_RATE`), so such a step, alone or spread over up to
+:data:`MAX_SPREAD` frames, is a glitch; :func:`find_glitches` names them and
+:func:`repair_glitches` takes them out.
+
+A glitch runs from its first wrong frame (``start``) to the first right one
+after it (``stop``, exclusive, as a slice): from a step to the step that
+undoes it, or, when none does, to the nearer end of the clip.  A joint that
+only steps because an ancestor's glitch moved it (the knee under the flipped
+thigh) is that glitch's consequence, not a glitch of its own.
+
+Repair (per glitch, the parents' first): the joint's rotation over the
+glitch is corrected by the offset that the steps in and out show,
+interpolated between the two (slerp) and motion-compensated by the step next
+to each; when the offset turns the joint about its bone (the ``about_bone``
+of a :class:`Glitch`) only that turn is taken out, so the bone stays exactly
+where it was.  Each child then gets, of (a) its rotation composed with the
+correction (it keeps its world orientation), (b) that with the turn handed on
+about its own bone (it keeps its bone, and its children get the same choice)
+and (c) its own rotation unchanged (it follows the corrected parent), the
+first that leaves it without a step over the limit: (a) and (b) keep every
+point of the limb where it was.  Frames outside the glitches are
+not touched.
+
+Examples
+--------
+>>> import numpy as np
+>>> from motion_tensor.skeleton import Motion, Skeleton
+>>> skel = Skeleton(names=["root", "arm", "hand"], parents=[-1, 0, 1],
+...                 offsets=[[0, 0, 0], [0, 0, 0], [0.3, 0, 0]], end_sites={2: [0.1, 0, 0]})
+>>> q = np.tile([1.0, 0.0, 0.0, 0.0], (40, 3, 1))
+>>> q[10:15, 1] = [0.0, 1.0, 0.0, 0.0]          # the arm turned half round about itself
+>>> clip = Motion(skel, fps=120, root_translation=np.zeros((40, 3)), rotations=q, name="take")
+>>> [g.describe() for g in find_glitches(clip)]
+['arm flip, frames 10–15']
+>>> find_glitches(repair_glitches(clip))
+[]
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_exp,
+                        quat_log, quat_multiply, quat_normalize, quat_slerp, swing_twist,
+                        twist_angle)
+from .skeleton import Motion, Skeleton
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+__all__ = ["Glitch", "find_glitches", "repair_glitches", "bone_axes", "step_limit",
+           "MAX_TURN_RATE", "MAX_SPREAD"]
+
+#: Degrees per second no joint turns: 45° in one frame at HDM05's 120 Hz.
+MAX_TURN_RATE = 45.0 * 120.0
+#: At low rates the limit per frame is capped, so that a flip still shows (180° is the most a
+#: rotation can differ by).
+MAX_STEP = 150.0
+#: Frames a flip may be spread over.
+MAX_SPREAD = 4
+#: Degrees from which an offset is a flip rather than a jump.
+FLIP_SIZE = 120.0
+#: Child bones within this angle of each other share one bone axis (degrees).
+_BONE_AGREEMENT = 15.0
+
+
+@dataclass(frozen=True)
+class Glitch:
+    """One glitch: ``joint`` is off from frame ``start`` up to (not including) ``stop``.
+
+    ``size`` is how far off, in degrees; ``kind`` is ``"flip"`` (at least
+    :data:`FLIP_SIZE`) or ``"jump"``; ``about_bone`` says the offset turns the
+    joint about its own bone (the limb is where it should be, its twist is not).
+    """
+
+    joint: str
+    start: int
+    stop: int
+    size: float
+    kind: str
+    about_bone: bool
+
+    def describe(self) -> str:
+        """``"rfemur flip, frames 138–206"``."""
+        return f"{self.joint} {self.kind}, frames {self.start}–{self.stop}"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def step_limit(fps: float) -> float:
+    """Degrees per frame at ``fps`` that no joint turns (:data:`MAX_TURN_RATE`, capped at :data:`MAX_STEP`)."""
+    return float(min(MAX_TURN_RATE / float(fps), MAX_STEP))
+
+
+def bone_axes(skeleton: Skeleton) -> np.ndarray:
+    """Per joint, the unit direction of its bone in its own frame ``(J, 3)``; zeros where it has none.
+
+    The bone points to the children (when their offsets agree within
+    15°) or, for a leaf, to its end site: the axis a turn leaves the limb's
+    points on.
+    """
+    n_joints = skeleton.n_joints
+    children: list[list[int]] = [[] for _ in range(n_joints)]
+    for child, parent in enumerate(skeleton.parents[1:].tolist(), start=1):
+        children[parent].append(child)
+    axes = np.zeros((n_joints, 3))
+    lengths = np.linalg.norm(skeleton.offsets, axis=1)
+    agreement = np.cos(np.radians(_BONE_AGREEMENT))
+    for j in range(n_joints):
+        if children[j]:
+            if not lengths[children[j]].all():
+                continue
+            units = skeleton.offsets[children[j]] / lengths[children[j], None]
+        elif j in skeleton.end_sites and np.linalg.norm(skeleton.end_sites[j]) > 0:
+            units = skeleton.end_sites[j][None] / np.linalg.norm(skeleton.end_sites[j])
+        else:
+            continue
+        mean = units.mean(axis=0)
+        norm = np.linalg.norm(mean)
+        if norm > 0 and (units @ (mean / norm)).min() >= agreement:
+            axes[j] = mean / norm
+    return axes
+
+
+@dataclass
+class _Span:
+    """A glitch as found: the steps into and out of it (first step index, step count), or None."""
+
+    joint: int
+    n_frames: int
+    start: int
+    stop: int
+    size: float
+    about_bone: bool
+    entry: tuple[int, int] | None
+    exit: tuple[int, int] | None
+    spike: bool = False
+
+    def boundaries(self) -> list[int]:
+        """The frames where the joint goes off and comes back (clip ends left out)."""
+        return [b for b, inside in ((self.start, self.start > 0), (self.stop, self.stop < self.n_frames))
+                if inside]
+
+    def record(self, skeleton: Skeleton) -> Glitch:
+        return Glitch(skeleton.names[self.joint], int(self.start), int(self.stop), round(float(self.size), 1),
+                      "flip" if self.size >= FLIP_SIZE else "jump", bool(self.about_bone))
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(first index, length)`` of the runs of True in a 1-D mask."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return list(zip(starts.tolist(), (stops - starts).tolist()))
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return quat_angle(a, b, degrees=True)
+
+
+def _offset_about_bone(offset: np.ndarray, axis: np.ndarray, limit: float) -> bool:
+    """Whether ``offset`` is mostly a turn about ``axis``: its swing below half the step limit."""
+    if not axis.any():
+        return False
+    swing, _ = swing_twist(offset, axis)
+    return bool(_angle(swing, IDENTITY) < limit / 2)
+
+
+def _motion_step(q: np.ndarray, frame: int, towards: int) -> np.ndarray:
+    """The joint's mean step per frame over up to :data:`MAX_SPREAD` frames from ``frame`` away from a
+    run, towards ``frame`` (``towards`` -1: the frames before it, +1: after it); identity at a clip end."""
+    if towards < 0:
+        far = max(frame - MAX_SPREAD, 0)
+        span, step = frame - far, quat_multiply(quat_conjugate(q[far]), q[frame]) if frame > far else None
+    else:
+        far = min(frame + MAX_SPREAD, len(q) - 1)
+        span, step = far - frame, quat_multiply(quat_conjugate(q[frame]), q[far]) if far > frame else None
+    return IDENTITY if step is None else _power(step, 1.0 / span)
+
+
+def _entry_offset(q: np.ndarray, first: int, count: int) -> np.ndarray:
+    """What a run of ``count`` fast steps from frame ``first`` adds to the joint (right-multiplied),
+    less the motion it would have made in those frames at the speed of the frames before."""
+    expected = quat_multiply(q[first], _power(_motion_step(q, first, -1), count))
+    return quat_multiply(quat_conjugate(expected), q[first + count])
+
+
+def _exit_offset(q: np.ndarray, first: int, count: int) -> np.ndarray:
+    """The offset a run of fast steps from frame ``first`` takes out: ``q[first] = true * offset``."""
+    last = first + count
+    true = quat_multiply(q[last], _power(_motion_step(q, last, 1), -count))
+    return quat_multiply(quat_conjugate(true), q[first])
+
+
+def _joint_spans(q: np.ndarray, joint: int, steps: np.ndarray, limit: float, axis: np.ndarray
+                 ) -> list[_Span]:
+    """The glitches of one joint's continuous track ``q (F, 4)`` with steps ``(F - 1,)`` degrees."""
+    n_frames = len(q)
+    events, spans = [], []   # events: (first step, steps, offset quaternion)
+    for first, count in _runs(steps > limit / 2):
+        if count > MAX_SPREAD:
+            continue   # a long fast run is motion, however fast, not a glitch that comes back
+        net = float(_angle(q[first], q[first + count]))
+        if net / count > limit:
+            events.append((first, count, _entry_offset(q, first, count)))
+        elif count >= 2:
+            inner = _angle(q[first], q[first + 1:first + count])
+            if inner.max() > limit:   # out and straight back within the run
+                peak = first + 1 + int(np.argmax(inner))
+                offset = quat_multiply(quat_conjugate(q[first]), q[peak])
+                spans.append(_Span(joint, n_frames, first + 1, first + count, float(inner.max()),
+                                   _offset_about_bone(offset, axis, limit), None, None, spike=True))
+    open_event, cumulative = None, None
+    for event in events:
+        if open_event is None:
+            open_event, cumulative = event, event[2]
+            continue
+        cumulative = quat_multiply(cumulative, event[2])
+        if _angle(cumulative, IDENTITY) < limit:
+            first, count, offset = open_event
+            spans.append(_Span(joint, n_frames, first + 1, event[0] + event[1], float(_angle(offset, IDENTITY)),
+                               _offset_about_bone(offset, axis, limit), (first, count), event[:2]))
+            open_event = None
+    if open_event is not None:   # never undone: off up to the nearer end of the clip
+        first, count, offset = open_event
+        size = float(_angle(offset, IDENTITY))
+        about = _offset_about_bone(offset, axis, limit)
+        if n_frames - first - 1 <= first + count:
+            spans.append(_Span(joint, n_frames, first + 1, n_frames, size, about, (first, count), None))
+        else:
+            spans.append(_Span(joint, n_frames, 0, first + count, size, about, None, (first, count)))
+    return spans
+
+
+def _ancestors(skeleton: Skeleton, joint: int) -> set[int]:
+    out, j = set(), int(skeleton.parents[joint])
+    while j >= 0:
+        out.add(j)
+        j = int(skeleton.parents[j])
+    return out
+
+
+def _steps(q: np.ndarray) -> np.ndarray:
+    """Degrees between neighbouring frames of unit quaternions ``(F, J, 4)``: ``(F - 1, J)``."""
+    dots = np.abs(np.einsum("fjc,fjc->fj", q[1:], q[:-1]))
+    return np.degrees(2.0 * np.arccos(np.minimum(dots, 1.0)))
+
+
+def _spans(q: np.ndarray, skeleton: Skeleton, fps: float, axes) -> list[_Span]:
+    """All glitches of continuous unit rotations ``q (F, J, 4)``, consequences of an ancestor's left out.
+
+    ``axes``: the skeleton's :func:`bone_axes`, or a function giving them (called only for a clip
+    with a step over the limit).
+    """
+    if len(q) < 2:
+        return []
+    limit = step_limit(fps)
+    steps = _steps(q)
+    if steps.max() <= limit:
+        return []
+    axes = axes() if callable(axes) else axes
+    spans = []
+    for j in skeleton.rotating_joints():
+        if steps[:, j].max() > limit:
+            spans += _joint_spans(q[:, j], int(j), steps[:, j], limit, axes[j])
+    own = []
+    for span in spans:
+        above = _ancestors(skeleton, span.joint)
+        causes = [b for other in spans if other.joint in above for b in other.boundaries()]
+        if not all(any(abs(b - cause) <= MAX_SPREAD for cause in causes) for b in span.boundaries()):
+            own.append(span)
+    return sorted(own, key=lambda s: (s.start, s.joint))
+
+
+def _continuous(motion: Motion) -> np.ndarray:
+    """The clip's rotations (unit quaternions, as :class:`Motion` keeps them), continuous in time."""
+    return make_continuous(motion.rotations, axis=0)
+
+
+def find_glitches(motion: Motion) -> list[Glitch]:
+    """The capture glitches of a clip, in time order (see the module docstring).
+
+    Parameters
+    ----------
+    motion : Motion
+        At its capture rate: the limit is :data:`MAX_TURN_RATE` degrees per
+        second, so at 120 Hz a step of more than 45° (alone, or the mean of a
+        flip spread over up to 4 frames).
+
+    Returns
+    -------
+    list of Glitch
+    """
+    skeleton = motion.skeleton
+    return [s.record(skeleton) for s in _spans(_continuous(motion), skeleton, motion.fps,
+                                               lambda: bone_axes(skeleton))]
+
+
+def _power(step: np.ndarray, times: float) -> np.ndarray:
+    return quat_exp(times * quat_log(step))
+
+
+def _corrected_track(track: np.ndarray, span: _Span) -> np.ndarray:
+    """The glitch joint's rotations over ``span.start .. span.stop - 1`` with the offset taken out."""
+    n_frames = len(track)
+    frames = np.arange(span.start, span.stop)
+    corrected = track.copy()
+    if span.spike:
+        before, after = span.start - 1, span.stop
+        t = (frames - before) / (after - before)
+        return quat_slerp(track[before][None], track[after][None], t)
+    offset_in = None if span.entry is None else _entry_offset(track, *span.entry)
+    offset_out = None if span.exit is None else _exit_offset(track, *span.exit)
+    offset_in = offset_out if offset_in is None else offset_in
+    offset_out = offset_in if offset_out is None else offset_out
+    # Frames fully off: after the entry's transition, up to the exit's first step.
+    full_from = span.entry[0] + span.entry[1] if span.entry is not None else 0
+    full_to = span.exit[0] if span.exit is not None else n_frames - 1
+    full = np.arange(full_from, full_to + 1)
+    t = (full - full_from) / max(full_to - full_from, 1)
+    offsets = quat_slerp(np.broadcast_to(offset_in, (len(full), 4)), np.broadcast_to(offset_out, (len(full), 4)), t)
+    corrected[full] = quat_multiply(track[full], quat_conjugate(offsets))
+    for run in (span.entry, span.exit):   # the frames in transition: slerp across
+        if run is not None and run[1] > 1:
+            first, count = run
+            inner = np.arange(first + 1, first + count)
+            corrected[inner] = quat_slerp(corrected[first][None], corrected[first + count][None],
+                                          (inner - first) / count)
+    return corrected[frames]
+
+
+def _max_step(track: np.ndarray, lo: int, hi: int) -> float:
+    """The largest step of ``track`` between frames ``lo`` and ``hi`` (inclusive, clipped)."""
+    lo, hi = max(lo, 0), min(hi, len(track) - 1)
+    if hi <= lo:
+        return 0.0
+    return float(_angle(track[lo + 1:hi + 1], track[lo:hi]).max())
+
+
+class _Repair:
+    """One clip's glitch repair: its skeleton, bone axes, step limit and the points a child moves."""
+
+    def __init__(self, motion: Motion):
+        self.motion = motion
+        self.skeleton = motion.skeleton
+        self._axes = None
+        self.limit = step_limit(motion.fps)
+
+    @property
+    def axes(self) -> np.ndarray:
+        if self._axes is None:
+            self._axes = bone_axes(self.skeleton)
+        return self._axes
+
+    def _largest_move(self, q: np.ndarray, lo: int, hi: int, joint: int) -> float:
+        """The largest step (metres) between frames ``lo`` and ``hi`` of the points ``joint``'s rotation
+        places: its children's origins and its end site.
+
+        Points further down are left out: their own rotations are chosen after this one.
+        """
+        lo, hi = max(lo, 0), min(hi, len(q) - 1)
+        children = self.skeleton.children(joint)
+        tips = [joint] if joint in self.skeleton.end_sites else []
+        if hi <= lo or not (children or tips):
+            return 0.0
+        clip = self.motion.copy(rotations=q[lo:hi + 1], root_translation=self.motion.root_translation[lo:hi + 1],
+                                offsets=None if self.motion.offsets is None else self.motion.offsets[lo:hi + 1])
+        points = clip.positions(end_sites=tips)[:, children + list(range(self.skeleton.n_joints,
+                                                                          self.skeleton.n_joints + len(tips)))]
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=-1).max())
+
+    def compensate(self, q: np.ndarray, joint: int, frames: np.ndarray, correction: np.ndarray,
+                   about_bone: bool) -> None:
+        """Give each child of ``joint`` the rotation that keeps its limb smooth after ``joint`` was corrected.
+
+        ``correction (len(frames), 4)`` is what was taken out: ``old = new * correction``.  Of the
+        candidates without a rotation step over the limit, the one whose bone steps least; on a
+        tie (within a millimetre) the one that keeps the limb's points where they were.
+        """
+        lo, hi = int(frames[0]) - 1, int(frames[-1]) + 1
+        axes = self.axes
+        angle = twist_angle(correction, axes[joint]) if about_bone else None
+        for child in self.skeleton.children(joint):
+            own = q[frames, child]
+            kept = quat_multiply(correction, own)
+            candidates = [(kept, None)]
+            if about_bone and axes[child].any():
+                handed_on = axis_angle_quat(axes[child], angle)
+                candidates.append((quat_multiply(kept, quat_conjugate(handed_on)), handed_on))
+            candidates.append((own, None))
+            turns, moves = [], []
+            # Judged where the glitch goes in and out: inside it other glitches may move the limb.
+            windows = [(lo, min(lo + MAX_SPREAD + 1, hi)), (max(hi - MAX_SPREAD - 1, lo), hi)]
+            for rotations, _ in candidates:
+                trial = q.copy()
+                trial[frames, child] = rotations
+                turns.append(max(_max_step(trial[:, child], a, b) for a, b in windows))
+                moves.append(max(self._largest_move(trial, a, b, child) for a, b in windows)
+                             if turns[-1] <= self.limit else np.inf)
+            if np.isfinite(min(moves)):
+                choice = next(k for k, move in enumerate(moves) if move <= min(moves) + 1e-3)
+            else:
+                choice = int(np.argmin(turns))
+            rotations, handed_on = candidates[choice]
+            q[frames, child] = rotations
+            if handed_on is not None:
+                self.compensate(q, child, frames, handed_on, True)
+
+    def repaired(self, q: np.ndarray, span: _Span) -> np.ndarray:
+        """``q`` with ``span``'s glitch taken out."""
+        q = q.copy()
+        joint, frames = span.joint, np.arange(span.start, span.stop)
+        track = q[:, joint]
+        new = _corrected_track(track, span)
+        correction = quat_multiply(quat_conjugate(new), track[frames])
+        about_bone = span.about_bone
+        if about_bone:   # take out only the turn about the bone: the bone stays where it is
+            _, correction = swing_twist(correction, self.axes[joint])
+            new = quat_multiply(track[frames], quat_conjugate(correction))
+        trial = track.copy()
+        trial[frames] = new
+        if _max_step(trial, span.start - 1, span.stop) > self.limit and 0 < span.start \
+                and span.stop < len(track):
+            # Not a steady offset: bridge the glitch by slerp between its neighbours.
+            t = (frames - span.start + 1) / (span.stop - span.start + 1)
+            new = quat_slerp(track[span.start - 1][None], track[span.stop][None], t)
+            correction = quat_multiply(quat_conjugate(new), track[frames])
+            about_bone = False
+        q[frames, joint] = new
+        self.compensate(q, joint, frames, correction, about_bone)
+        return make_continuous(q, axis=0)
+
+    def spans(self, q: np.ndarray) -> list[_Span]:
+        return _spans(q, self.skeleton, self.motion.fps, lambda: self.axes)
+
+
+def repair_glitches(motion: Motion) -> Motion:
+    """The clip with its capture glitches taken out (see the module docstring).
+
+    The frame count and every frame outside the glitches are kept;
+    ``metadata["glitches_repaired"]`` lists what was repaired (as
+    :meth:`Glitch.to_dict`), and ``metadata["glitches_left"]`` what could not
+    be (empty when all went).
+
+    Parameters
+    ----------
+    motion : Motion
+        At its capture rate.
+
+    Returns
+    -------
+    Motion
+        ``motion`` itself when it has no glitch.
+    """
+    skeleton = motion.skeleton
+    repair = _Repair(motion)
+    q = _continuous(motion)
+    spans = repair.spans(q)
+    if not spans:
+        return motion
+    repaired, failed = [], set()
+    for _ in range(4 * len(spans) + 4):
+        todo = [s for s in repair.spans(q) if (s.joint, s.start, s.stop) not in failed]
+        if not todo:
+            break
+        span = min(todo, key=lambda s: (s.joint, s.start))
+        trial = repair.repaired(q, span)
+        if any((s.joint, s.start, s.stop) == (span.joint, span.start, span.stop) for s in repair.spans(trial)):
+            failed.add((span.joint, span.start, span.stop))
+            continue
+        q = trial
+        repaired.append(span.record(skeleton))
+    left = [s.record(skeleton) for s in repair.spans(q)]
+    return motion.copy(rotations=q, metadata={
+        **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],
+        "glitches_left": [g.to_dict() for g in left]})

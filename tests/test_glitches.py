@@ -1,0 +1,177 @@
+"""Capture glitches (issue 21 §2) and quaternion signs and twists that blend (§3)."""
+
+import numpy as np
+import pytest
+
+from motion_tensor import MotionModel, build_report, build_tensor, find_glitches, load_many, repair_glitches
+from motion_tensor.glitches import step_limit
+from motion_tensor.rotations import axis_angle_quat, quat_angle, quat_multiply, swing_twist, twist_angle
+from motion_tensor.skeleton import Motion, Skeleton
+
+
+def _hdm05(mocap_dir):
+    return load_many(mocap_dir / "hdm05" / "cut_amc")
+
+
+@pytest.fixture(scope="module")
+def hdm05(mocap_dir):
+    return {m.name: m for m in _hdm05(mocap_dir)}
+
+
+def _steps(motion):
+    joints = motion.skeleton.rotating_joints()
+    return quat_angle(motion.rotations[1:, joints], motion.rotations[:-1, joints], degrees=True)
+
+
+def _point_steps(motion):
+    points = motion.positions(end_sites=sorted(motion.skeleton.end_sites))
+    return np.linalg.norm(np.diff(points, axis=0), axis=-1)
+
+
+def test_swing_twist_splits_a_rotation_about_an_axis():
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    axis = np.array([0.0, 0.6, 0.8])
+    swing, twist = swing_twist(q, axis)
+    assert np.allclose(quat_multiply(swing, twist), q, atol=1e-12)
+    assert np.allclose(swing[:, 1:] @ axis, 0.0, atol=1e-12)           # the swing turns off the axis
+    assert np.allclose(twist_angle(axis_angle_quat(axis, 2.5), axis), 2.5)
+    assert np.allclose(twist_angle(-q, axis), twist_angle(q, axis))
+
+
+def _arm(n_frames=60):
+    skeleton = Skeleton(names=["root", "upper", "lower"], parents=[-1, 0, 1],
+                        offsets=[[0, 0, 0], [0, 0, 0], [0, 0.3, 0]], end_sites={2: [0, 0.25, 0]},
+                        channels=[("Xrotation", "Yrotation", "Zrotation")] * 3)
+    t = np.linspace(0, 1, n_frames)
+    q = np.zeros((n_frames, 3, 4))
+    q[:, 0] = (1, 0, 0, 0)
+    q[:, 1] = axis_angle_quat(np.array([1.0, 0, 0]), 0.8 * t)
+    q[:, 2] = axis_angle_quat(np.array([1.0, 0, 0]), 0.5 + 0.3 * t)     # a bent elbow
+    return Motion(skeleton, fps=120, root_translation=np.zeros((n_frames, 3)), rotations=q, name="arm")
+
+
+def test_a_twist_glitch_compensated_by_the_child_is_found_and_undone_without_moving_the_limb():
+    clip = _arm()
+    q = clip.rotations.copy()
+    flip = axis_angle_quat(np.array([0.0, 1.0, 0.0]), np.pi)            # half a turn about the upper bone
+    q[20:31, 1] = quat_multiply(q[20:31, 1], flip)
+    q[20:31, 2] = quat_multiply(quat_multiply(flip, q[20:31, 2]), flip)  # the elbow bent the other way
+    glitched = clip.copy(rotations=q)
+    assert np.allclose(glitched.positions(end_sites=[2]), clip.positions(end_sites=[2]), atol=1e-12)
+    assert [(g.joint, g.start, g.stop, g.kind, g.about_bone) for g in find_glitches(glitched)] == \
+        [("upper", 20, 31, "flip", True)]
+    repaired = repair_glitches(glitched)
+    assert find_glitches(repaired) == []
+    assert _steps(repaired).max() < 2.0
+    assert np.allclose(repaired.positions(end_sites=[2]), clip.positions(end_sites=[2]), atol=1e-9)
+    assert repaired.metadata["glitches_repaired"][0]["joint"] == "upper"
+
+
+def test_clean_motion_has_no_glitch_and_is_returned_as_it_is():
+    clip = _arm()
+    assert find_glitches(clip) == []
+    assert repair_glitches(clip) is clip
+
+
+def test_the_shared_hdm05_glitches_are_found_and_clean_clips_give_none(hdm05):
+    found = {name: find_glitches(m) for name, m in hdm05.items()}
+    glitched = sorted(name for name, g in found.items() if g)
+    assert len(glitched) == 23     # issue 21's count
+    for name, glitches in found.items():
+        if _steps(hdm05[name]).max() < 30.0:
+            assert glitches == [], name
+    def spans(name):
+        return {(g.joint, g.start, g.stop) for g in found[name]}
+    assert spans("HDM_bk_depositFloorR_007_120") == {("rfemur", 138, 206)}   # rtibia's 54° follows
+    assert spans("HDM_tr_depositFloorR_028_120") == {("rhand", 272, 278)}
+    assert {j for j, _, _ in spans("HDM_dg_squat1Reps_026_120")} == {"rfemur", "lfemur"}
+    assert {j for j, _, _ in spans("HDM_tr_rotateArmsBothBackward1Reps_014_120")} == {"rhumerus"}
+    assert all(g.joint in ("rhand", "rthumb", "rhumerus")
+               for name in glitched if "throwBasketball" in name for g in found[name])
+
+
+def test_repair_leaves_no_glitch_and_keeps_every_other_frame(hdm05):
+    for name, clip in hdm05.items():
+        glitches = find_glitches(clip)
+        if not glitches:
+            continue
+        repaired = repair_glitches(clip)
+        assert repaired.n_frames == clip.n_frames
+        assert find_glitches(repaired) == [], name
+        before, after = clip.positions(end_sites=sorted(clip.skeleton.end_sites)), \
+            repaired.positions(end_sites=sorted(clip.skeleton.end_sites))
+        near = np.zeros(clip.n_frames, bool)
+        for g in glitches + [type(glitches[0])(**d) for d in repaired.metadata["glitches_repaired"]]:
+            near[max(g.start - 10, 0):g.stop + 10] = True
+        assert np.abs(after - before)[~near].max(initial=0.0) <= 1e-6, name
+        # no point steps more than twice the clip's 99th percentile (or than it already did)
+        bound = 2 * np.percentile(_point_steps(clip), 99, axis=0)
+        assert np.all(_point_steps(repaired) <= np.maximum(bound, _point_steps(clip).max(axis=0)) + 1e-9), name
+        assert _steps(repaired).max() <= 180.0
+
+
+def test_the_rfemur_flip_of_bk_depositFloorR_007_is_repaired_with_the_knee_bent_forwards(hdm05):
+    clip = hdm05["HDM_bk_depositFloorR_007_120"]
+    repaired = repair_glitches(clip)
+    joint = clip.skeleton.index
+    steps = quat_angle(repaired.rotations[1:], repaired.rotations[:-1], degrees=True)
+    assert steps[130:215, [joint("rfemur"), joint("rtibia")]].max() < 10.0     # 180° and 54° before
+    before, after = _point_steps(clip)[:, joint("rtoes")], _point_steps(repaired)[:, joint("rtoes")]
+    assert before[137] > 0.04 and before[205] > 0.04                            # the toes jumped 4 cm
+    assert after[137] < 0.6 * before[137] and after[205] < 0.6 * before[205]
+
+
+def _classes(mocap_dir, *classes):
+    return [m for c in classes for m in load_many(mocap_dir / "hdm05" / "cut_amc" / c)
+            if m.labels["repetition"] <= 3]
+
+
+def _source_bounds(clips, fps):
+    from motion_tensor import motion_quality, resample
+    qualities = [motion_quality(resample(repair_glitches(m), fps=fps)) for m in clips]
+    return max(q.max_pop for q in qualities), max(q.p99_pop for q in qualities)
+
+
+@pytest.mark.parametrize("classes", [("hopBothLegs1hops", "throwBasketball"), ("grabHighR", "depositFloorR")])
+def test_blends_turn_no_joint_faster_than_the_source_clips(mocap_dir, classes):
+    from motion_tensor import motion_quality
+    clips = _classes(mocap_dir, *classes)
+    tensor = build_tensor(clips, fill="impute")
+    model = MotionModel(tensor)
+    fastest, worst_p99 = _source_bounds(clips, tensor.fps)
+    labels = tensor.labels
+    weights = [{}] + [{"style": {s: 1.0}} for s in labels["style"]]
+    weights += [{"actor": {a: 0.5, b: 0.5}} for i, a in enumerate(labels["actor"]) for b in labels["actor"][i + 1:]]
+    weights += [{"style": {a: 0.5, b: 0.5}} for i, a in enumerate(labels["style"]) for b in labels["style"][i + 1:]]
+    for w in weights:
+        quality = motion_quality(model.synthesize(w))
+        assert quality.max_pop <= 1.2 * fastest, (w, quality.max_pop, fastest)
+        assert quality.p99_pop <= worst_p99, (w, quality.p99_pop, worst_p99)
+
+
+def test_a_joint_on_another_calibration_is_aligned_and_reported(mocap_dir):
+    clips = _classes(mocap_dir, "hopBothLegs1hops", "throwBasketball")
+    tensor = build_tensor(clips, fill="impute")
+    twists = tensor.reference["aligned_twists"]
+    assert any(n.startswith("HDM_bd_hopBothLegs1hops") and j == "lwrist" for n in twists for j, _ in twists[n])
+    assert any(n.startswith("HDM_tr_hopBothLegs1hops") and j == "rwrist" for n in twists for j, _ in twists[n])
+    lines = build_report(tensor)
+    assert any(line.startswith("HDM_bd_hopBothLegs1hops_*: lwrist turned ~") and line.endswith("; aligned")
+               for line in lines), lines
+    assert "HDM_mm_throwBasketball_010_120: rhumerus flip, frames 186–361, repaired" in lines
+    # one sign per joint and cell: each cell's track continuous, every cell near the joint's mean
+    rotations = tensor.all_rotations()[tensor.observed]
+    dots = np.einsum("nfjc,nfjc->nfj", rotations[:, 1:], rotations[:, :-1])
+    assert dots.min() >= -1e-9
+
+
+def test_the_bd_dg_wrist_no_longer_spins_in_a_blend(mocap_dir):
+    clips = _classes(mocap_dir, "hopBothLegs1hops", "throwBasketball")
+    model = MotionModel(build_tensor(clips, fill="impute"))
+    blend = model.synthesize({"actor": {"bd": 0.5, "dg": 0.5}})
+    wrist = blend.skeleton.index("lwrist")
+    steps = quat_angle(blend.rotations[1:, wrist], blend.rotations[:-1, wrist], degrees=True)
+    assert steps.max() < 60.0, steps.max()       # 179° per 30 Hz frame before (issue 21)
+    assert step_limit(30.0) == 150.0
