@@ -196,9 +196,9 @@ def test_model_blends_stand_by_independent_measures_after_the_fix(grab_model):
                for i, a in enumerate(actors) for b in actors[i + 1:]]
     before = [motion_quality(m) for m in blends]
     after = [motion_quality(fix_foot_skate(m)) for m in blends]
-    # The blends skate and sink their toes (up to 18 cm) before ...
+    # The blends skate and sink their toes before (up to 18 cm with per-frame signs, 10 cm since) ...
     assert max(q.toe_speed_low for q in before) > 2.0 * source
-    assert min(q.min_toe_height for q in before) < -0.1
+    assert min(q.min_toe_height for q in before) < -0.05
     # ... and stand after, by measures that know nothing of the fix's contacts: toe speed near
     # the floor within 1.2x the captures', no toe below the floor by more than 1 cm, knees on
     # their hinges (HDM05 knees have one rotation channel).
