@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from scipy.stats import binomtest
+from scipy.stats import wilcoxon
 
 from motion_tensor import load_many
 from motion_tensor.physics.facing import up_rotation
@@ -150,7 +150,8 @@ def test_alignment_and_tensor_do_not_depend_on_the_clips_headings(grab, tensor):
 def test_imputation_beats_the_per_mode_mean_on_hidden_real_cells(mocap_dir):
     # Every cell hidden in turn (none picked by hand).  EM guarantees a better fit to the recorded
     # cells, not to a hidden one, so the claim is statistical: imputation is the better guess on
-    # average, and on more cells than chance would give (one-sided sign test at the 5 % level).
+    # average, by more than chance would give (one-sided Wilcoxon signed-rank test of the paired
+    # errors at the 5 % level; a sign test ignores by how much each cell is won or lost).
     # The claim is about imputation, not warping, so the cells are aligned on unit-scaled feature
     # vectors, which pair alike poses more closely than the paper's raw cosine
     # (benchmarks/features.py); on the raw cosine's cells the mean is as good a guess.
@@ -166,8 +167,7 @@ def test_imputation_beats_the_per_mode_mean_on_hidden_real_cells(mocap_dir):
         baseline_errors.append(e_mot(truth[cell], tensor.all_rotations(baseline)[cell]))
     imputed_errors, baseline_errors = np.array(imputed_errors), np.array(baseline_errors)
     assert imputed_errors.mean() < baseline_errors.mean()
-    wins = int(np.sum(imputed_errors < baseline_errors))
-    assert binomtest(wins, len(imputed_errors), alternative="greater").pvalue < 0.05, wins
+    assert wilcoxon(imputed_errors, baseline_errors, alternative="less").pvalue < 0.05
 
 
 def test_build_with_missing_real_cells_imputes_them(grab):

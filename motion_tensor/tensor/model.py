@@ -43,6 +43,7 @@ from ..files import atomic_write
 from ..skeleton import Motion, Skeleton
 from .build import TECHNICAL_MODES, MotionTensor
 from .decomposition import full_ranks, hooi, hosvd, multi_mode_dot, single_blas_thread
+from ..timing import blended_timing, retime
 from .metrics import memory_percent, tensor_rotation_errors
 
 __all__ = ["MotionModel", "load_model", "MODEL_FORMAT", "MODEL_FORMAT_VERSION"]
@@ -278,7 +279,6 @@ class MotionModel:
             "weights": {m: [float(x) for x in w] for m, w in zip(self.tensor.natural_modes, rows)}})
         if not timing:
             return motion
-        from ..analysis import blended_timing, retime
         return retime(motion, blended_timing(self.tensor, rows))
 
     # -- analysis (motion_tensor.analysis) -------------------------------------------
