@@ -11,9 +11,11 @@ fix's own contacts):
 - toe speed near the floor (``toe_speed_low``) at most 1.2x the median of the
   source clips (resampled to 30 Hz, unwarped);
 - lowest toe (``min_toe_height``) at least -1 cm;
-- knees off their hinge (``hinge_off_axis``) at most 1 deg, knee flexion at
-  least -1 deg (``min_hinge_flexion`` also covers the elbows, which the fix does
-  not touch: the knees' own is printed and judged);
+- knees off their hinge at most 1 deg, knee flexion at least -1 deg, measured
+  as ``motion_quality`` measures hinges (its ``hinge_off_axis`` and
+  ``min_hinge_flexion`` also cover the elbows, which the fix does not touch and
+  the model may bend off their hinge already: the knees' own are printed and
+  judged);
 - ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
 - 64 frames fix in at most 20 ms (median, one BLAS thread).
 
@@ -95,33 +97,40 @@ def model_outputs(model: MotionModel) -> list[tuple[str, object]]:
     return cases
 
 
-def knee_flexion(motion) -> float | None:
-    """The smallest flexion (deg) of the 1-DOF knees, as ``motion_quality`` measures hinges."""
+def knee_hinges(motion) -> tuple[float | None, float | None]:
+    """The 1-DOF knees' largest rotation off their hinge and smallest flexion (deg), as
+    ``motion_quality`` measures hinges (its fields also cover the elbows, which the fix
+    does not touch); None on rigs whose knees are not 1-DOF."""
     skel = motion.skeleton
     axes = _hinge_axes(skel)
     marks = find_landmarks(skel).joints()
-    knees = {marks[k]: s for k, s in ((f"{side}_knee", None) for side in ("left", "right"))
-             if k in marks}
-    signs = {j: s for j, s in _flexion_signs(skel, axes).items() if j in knees}
-    if not signs:
-        return None
-    flexion = []
-    for joint, sign in signs.items():
+    knees = [marks[k] for k in ("left_knee", "right_knee") if marks.get(k) in axes]
+    if not knees:
+        return None, None
+    signs = _flexion_signs(skel, axes)
+    off, flexion = [], []
+    for joint in knees:
         q = motion.rotations[:, joint]
-        twist = np.degrees(2.0 * np.arctan2(q[:, 1:] @ axes[joint], q[:, 0]))
-        flexion.append(sign * ((twist + 180.0) % 360.0 - 180.0))
-    return float(np.min(flexion))
+        along = q[:, 1:] @ axes[joint]
+        off.append(np.degrees(2.0 * np.arccos(np.sqrt(np.clip(q[:, 0] ** 2 + along ** 2,
+                                                              0.0, 1.0)))).max())
+        if joint in signs:
+            twist = np.degrees(2.0 * np.arctan2(along, q[:, 0]))
+            flexion.append((signs[joint] * ((twist + 180.0) % 360.0 - 180.0)).min())
+    return float(max(off)), (float(min(flexion)) if flexion else None)
 
 
-def failures(before, after, limit: float, knee: float | None) -> list[str]:
+def failures(before, after, limit: float, knee) -> list[str]:
+    """What fails after the fix; ``knee`` is :func:`knee_hinges` of the fixed motion."""
     found = []
+    off_hinge, flexion = knee
     if after.toe_speed_low is not None and after.toe_speed_low > limit:
         found.append("toe speed")
     if after.min_toe_height is not None and after.min_toe_height < LOWEST_TOE:
         found.append("lowest toe")
-    if after.hinge_off_axis is not None and after.hinge_off_axis > HINGE_OFF:
-        found.append("hinge")
-    if knee is not None and knee < FLEXION:
+    if off_hinge is not None and off_hinge > HINGE_OFF:
+        found.append("knee hinge")
+    if flexion is not None and flexion < FLEXION:
         found.append("knee flexion")
     if after.p99_pop is not None and after.p99_pop > before.p99_pop + POP_ADDED:
         found.append("pop")
@@ -140,35 +149,36 @@ def report_model(name: str, styles, data: Path) -> tuple[int, int, object]:
     limit = TARGET_RATIO * float(np.median(speeds))
     print(f"## {name}: {len(clips)} clips, {model.tensor.n_frames} frames; source clips (30 Hz) "
           f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s\n")
-    print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'hinge off':>11} "
+    print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'knee off':>11} "
           f"{'knee flex':>13} {'p99 pop':>13}  failing")
     rows, failed = [], 0
     for label, motion in model_outputs(model):
         fixed = fix_foot_skate(motion)
         before, after = motion_quality(motion), motion_quality(fixed)
-        knees = knee_flexion(motion), knee_flexion(fixed)
+        knees = knee_hinges(motion), knee_hinges(fixed)
         wrong = failures(before, after, limit, knees[1])
         failed += bool(wrong)
         rows.append((label, before, after, wrong, knees))
-    for label, before, after, wrong, knees in rows:
+    for label, before, after, wrong, (knee_before, knee_after) in rows:
         if label.startswith("rec") and not wrong:
             continue
         print(f"{label:<44} {_value(before.toe_speed_low):>5} -> {_value(after.toe_speed_low):<5} "
               f"{_value(before.min_toe_height, 100, 1):>6} -> {_value(after.min_toe_height, 100, 1):<5} "
-              f"{_value(before.hinge_off_axis, 1, 1):>4} -> {_value(after.hinge_off_axis, 1, 1):<4} "
-              f"{_value(knees[0], 1, 1):>5} -> {_value(knees[1], 1, 1):<5} "
+              f"{_value(knee_before[0], 1, 1):>4} -> {_value(knee_after[0], 1, 1):<4} "
+              f"{_value(knee_before[1], 1, 1):>5} -> {_value(knee_after[1], 1, 1):<5} "
               f"{_value(before.p99_pop, 1, 1):>5} -> {_value(after.p99_pop, 1, 1):<5}  "
               f"{', '.join(wrong)}")
     for frame_rank, dof_rank in TRUNCATIONS:
         group = [r for r in rows if r[0].startswith(f"rec {frame_rank}/{dof_rank} ")]
         worst = lambda k, f=max: f((getattr(r[2], k) for r in group  # noqa: E731
                                     if getattr(r[2], k) is not None), default=None)
-        knee = min((r[4][1] for r in group if r[4][1] is not None), default=None)
+        off = max((r[4][1][0] for r in group if r[4][1][0] is not None), default=None)
+        flexion = min((r[4][1][1] for r in group if r[4][1][1] is not None), default=None)
         print(f"{f'{len(group)} reconstructions {frame_rank}/{dof_rank}, worst after':<44} "
               f"{'':>5}    {_value(worst('toe_speed_low')):<5} {'':>6}    "
               f"{_value(worst('min_toe_height', min), 100, 1):<5} {'':>4}    "
-              f"{_value(worst('hinge_off_axis'), 1, 1):<4} {'':>5}    "
-              f"{_value(knee, 1, 1):<5}  "
+              f"{_value(off, 1, 1):<4} {'':>5}    "
+              f"{_value(flexion, 1, 1):<5}  "
               f"{sum(bool(r[3]) for r in group)} failing")
     print(f"\n{name}: {len(rows) - failed} of {len(rows)} outputs meet every target\n")
     return failed, len(rows), model

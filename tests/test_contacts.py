@@ -201,7 +201,22 @@ def test_model_blends_stand_by_independent_measures_after_the_fix(grab_model):
     assert min(q.min_toe_height for q in before) < -0.05
     # ... and stand after, by measures that know nothing of the fix's contacts: toe speed near
     # the floor within 1.2x the captures', no toe below the floor by more than 1 cm, knees on
-    # their hinges (HDM05 knees have one rotation channel).
+    # their hinges (HDM05 knees have one rotation channel; hinge_off_axis also covers the
+    # elbows, which the fix leaves as the model made them).
     assert max(q.toe_speed_low for q in after) <= 1.2 * source
     assert min(q.min_toe_height for q in after) >= -0.01
-    assert max(q.hinge_off_axis for q in after) <= 1.0
+    assert max(_knees_off_hinge(fix_foot_skate(m)) for m in blends) <= 1.0
+
+
+def _knees_off_hinge(motion: Motion) -> float:
+    """The 1-DOF knees' largest rotation off their hinge axis (deg), as motion_quality
+    measures hinges."""
+    from motion_tensor.quality import _hinge_axes
+    axes = _hinge_axes(motion.skeleton)
+    joints = find_landmarks(motion.skeleton).joints()
+    knees = [joints[f"{side}_knee"] for side in ("left", "right")]
+    assert all(knee in axes for knee in knees)
+    q = motion.rotations[:, knees]
+    along = np.einsum("fkc,kc->fk", q[..., 1:], np.stack([axes[k] for k in knees]))
+    return float(np.degrees(2.0 * np.arccos(np.sqrt(np.clip(q[..., 0] ** 2 + along ** 2,
+                                                              0.0, 1.0)))).max())

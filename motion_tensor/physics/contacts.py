@@ -504,12 +504,14 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     # No foot point below the floor, wherever the shift left one.
     lowest = heights.min(axis=-1) + offsets[..., feet.up]
     offsets[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
-    # A foot stepping (travelling between its contacts) clears the floor; it is lifted
-    # ahead of its take-off and lowered smoothly before it lands.  A foot that never stands
-    # is not lifted off the floor: it glides, and the measures say so.
+    # A foot stepping (travelling while the body stands on a foot somewhere in the motion)
+    # clears the floor; it is lifted ahead of its take-off and lowered smoothly before it
+    # lands.  That holds for a foot that never stands too: a blend of clips stepping at
+    # different times drags it fast along the floor between places it never rests at.  In a
+    # motion where no foot ever stands nothing is lifted: it glides, and the measures say so.
     lowest = heights.min(axis=-1) + offsets[..., feet.up]
     stepping = (~planted & (_touching_speed(feet, heights, fps) > RELEASE_SPEED)
-                & planted.any(axis=1, keepdims=True))
+                & planted.any())
     offsets[..., feet.up] += _envelope_above(
         np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)
 
