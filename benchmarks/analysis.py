@@ -8,7 +8,7 @@ style (E_mot to its prepared self, to the other style's cells of its actor
 and to its own style's); timing blends of the styles last the weighted mean
 of the cells' durations within 10 %.
 
-Target: ``MotionModel.add`` of one clip at least 10x faster than a rebuild of
+Target: ``motion_tensor.analysis.add`` of one clip at least 10x faster than a rebuild of
 the demo model (``build_tensor`` of all its clips + ``MotionModel``), with
 E_total within 5 % of the rebuild's.
 
@@ -19,7 +19,7 @@ them.  Fold-in and rebuild run in turn, after one warm-up round; the medians
 of wall-clock time are printed with their ratio, at full rank and at a
 truncation of the technical modes (where fixed technical factors can drift).
 
-The leave-one-out errors behind ``MotionModel.confidence`` (one model per
+The leave-one-out errors behind ``motion_tensor.confidence`` (one model per
 left-out repetition, every left-out cell projected into it) are timed on the
 whole demo model against one decomposition of its tensor (``MotionModel``),
 in turn the same way: Blender computes them once per model, by Build and
@@ -61,7 +61,7 @@ def main() -> int:
 def accuracy(clip_dir: Path) -> None:
     import numpy as np
     from motion_tensor import load_many
-    from motion_tensor.analysis import prepare_clip, transfer
+    from motion_tensor.analysis import classify, prepare_clip, transfer
     from motion_tensor.tensor import MotionModel, build_tensor, e_mot
 
     clips = [m for c in ("grabHighR", "depositFloorR") for m in load_many(clip_dir / c)
@@ -72,7 +72,7 @@ def accuracy(clip_dir: Path) -> None:
     print(f"HDM05 grabHighR/depositFloorR x 5 actors, repetitions 1-2 modelled, {len(left_out)} left out")
     for by in ("weights", "error"):
         for method in ("joint", "alternating"):
-            results = [model.classify(m, by=by, method=method) for m in left_out]
+            results = [classify(model, m, by=by, method=method) for m in left_out]
             right = {mode: sum(r[mode] == m.labels[mode] for r, m in zip(results, left_out))
                      for mode in ("style", "actor")}
             mean_confidence = {mode: np.mean([r.confidence[mode] for r in results]) for mode in right}
@@ -109,7 +109,7 @@ def accuracy(clip_dir: Path) -> None:
 def timings(data: Path, repeats: int) -> None:
     from motion_tensor.__main__ import demo_motions
     from motion_tensor.report import interleaved_times
-    from motion_tensor.analysis import leave_one_out_errors
+    from motion_tensor.analysis import add, leave_one_out_errors
     from motion_tensor.tensor import MotionModel, build_tensor
 
     motions, synthetic = demo_motions(data)
@@ -126,9 +126,9 @@ def timings(data: Path, repeats: int) -> None:
             full = MotionModel(build_tensor(motions))
             return full.truncate(ranks) if ranks else full
 
-        fold_times, rebuild_times = interleaved_times([lambda: model.add(new, cell), rebuild],
+        fold_times, rebuild_times = interleaved_times([lambda: add(model, new, cell), rebuild],
                                                       repeats)
-        folded, report = model.add(new, cell, compare=True)
+        folded, report = add(model, new, cell, compare=True)
         rebuilt = rebuild().e_total()
         fold, full = statistics.median(fold_times), statistics.median(rebuild_times)
         label = ", ".join(f"{m} {r}" for m, r in ranks.items()) or "full rank"

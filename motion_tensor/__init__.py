@@ -25,8 +25,8 @@ from .physics import (
 )
 from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
 from .tensor import (
-    MotionModel, MotionTensor, TakeSelection, build_report, build_tensor, choose_takes, e_mot, e_total, hosvd,
-    load_model, memory_percent, pca_baseline,
+    MotionModel, MotionTensor, TakeSelection, blended_timing, build_report, build_tensor, choose_takes, e_mot,
+    e_total, hosvd, load_model, memory_percent, pca_baseline, retime, source_frames,
 )
 from .synthetic import synthetic_motions
 from .quality import MotionQuality, motion_quality
@@ -36,8 +36,8 @@ from .ratings import (
     write_rating_sheet, write_ratings_analysis, write_ratings_csv,
 )
 
-from .analysis import (Classification, ClassificationChecks, blended_timing, classification_checks, classify,
-                       confidence, leave_one_out_errors, project, retime, source_frames, transfer)
+from .analysis import (Classification, ClassificationChecks, classification_checks, classify, confidence,
+                       leave_one_out_errors, project, transfer)
 
 __version__ = "0.1.0"
 

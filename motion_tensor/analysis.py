@@ -31,9 +31,9 @@ loops without waking a BLAS thread: most have a side of a handful (the
 labels of a mode, the cells of a grid), and so do the solves; the model's
 own products and decompositions run under its one-thread bound.
 
-This module sits above the tensor package (it takes models and tensors as
-arguments and imports neither), so :mod:`motion_tensor.tensor` can call its
-timing functions.
+This module sits above the tensor package: it takes models and tensors as
+arguments (``project(model, clip)``, not a method of the model), and the
+tensor package imports nothing from here.
 
 Examples
 --------
@@ -61,8 +61,8 @@ from .physics.facing import up_rotation
 from .rotations import quat_angle, quat_apply, quat_multiply
 from .signs import consistent_quaternions, mean_tracks
 from .skeleton import Motion
-# Forward timing (timing.py) sits below the tensor; its names stay importable from here.
-from .timing import TIMING_STRETCH, blended_timing, retime, source_frames, source_times
+# Forward timing is the model's (tensor/timing.py); its names stay importable from here.
+from .tensor.timing import TIMING_STRETCH, blended_timing, retime, source_frames, source_times
 
 __all__ = ["source_times", "prepare_clip", "projected_weights", "project", "classify",
            "Classification", "ClassificationChecks", "classification_checks", "transfer", "blended_timing", "retime", "source_frames",

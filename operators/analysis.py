@@ -98,14 +98,15 @@ class MOTION_TENSOR_OT_analyse_clip(NeedsModel, bpy.types.Operator):
     def execute(self, context):
         scene = context.scene
         settings = scene.motion_tensor
+        from ..motion_tensor.analysis import classify, project
         with SceneChange(self, context, "Cannot analyse the clip") as change:
             clip = active_clip(scene)
             model = working_model(scene)
             motion = clip_motion(clip)
             sparse = sparse_keys_warning([clip], [motion], model.tensor.fps, "the analysis")
-            weights = model.project(motion)
+            weights = project(model, motion)
             checks = classification_checks(scene, model)
-            nearest = model.classify(motion, checks=checks)
+            nearest = classify(model, motion, checks=checks)
             settings.analysis.clear()
             for mode, entries in weights.items():
                 for label, weight in entries.items():
@@ -134,6 +135,7 @@ class MOTION_TENSOR_OT_transfer_style(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from . import bridge
+        from ..motion_tensor.analysis import transfer
         scene = context.scene
         with SceneChange(self, context, "Cannot transfer the style") as change:
             clip = active_clip(scene)
@@ -145,7 +147,7 @@ class MOTION_TENSOR_OT_transfer_style(NeedsModel, bpy.types.Operator):
                 raise LookupError(f"modes {unknown or modes!r}: name some of the model's natural modes "
                                   f"{sorted(sliders)}")
             chosen = {m: sliders[m] for m in modes}
-            motion = bridge.at_scene_rate(model.transfer(clip_motion(clip), chosen), scene)
+            motion = bridge.at_scene_rate(transfer(model, clip_motion(clip), chosen), scene)
             described = " ".join(f"{label}" for m in modes for label, w in chosen[m].items() if abs(w) > 1e-9)
             action = bridge.write_action(clip.armature, motion,
                                          name=self.action_name or f"{clip.name} -> {described}")
@@ -203,12 +205,13 @@ class MOTION_TENSOR_OT_add_to_model(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         scene = context.scene
+        from ..motion_tensor.analysis import add
         with SceneChange(self, context, "Cannot add the clip to the model") as change:
             clip = active_clip(scene)
             model = scene_model(scene)
             motion = clip_motion(clip)
             sparse = sparse_keys_warning([clip], [motion], model.tensor.fps)
-            folded, report = model.add(motion, clip_cell(model, clip), compare=True)
+            folded, report = add(model, motion, clip_cell(model, clip), compare=True)
             store_model(scene, folded)
             show_model(scene, folded)
             show_result(context, folded)

@@ -8,13 +8,13 @@ import pytest
 
 from motion_tensor import load_many
 from motion_tensor.preprocess import resample
-from motion_tensor.analysis import (TIMING_STRETCH, blended_timing, classification_checks, classify,
-                                    leave_one_out_errors, prepare_clip, project, projected_weights, retime,
-                                    source_frames, transfer)
+from motion_tensor.analysis import (add, classification_checks, classify, confidence, leave_one_out_errors,
+                                    prepare_clip, project, projected_weights, transfer)
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.rotations import quat_angle
 from motion_tensor.synthetic import synthetic_motions
 from motion_tensor.tensor import MotionModel, build_tensor, e_mot, load_model
+from motion_tensor.tensor.timing import TIMING_STRETCH, blended_timing, retime, source_frames
 from motion_tensor.tensor.metrics import per_frame_error
 from tolerances import EPS, angle_tolerance, full_rank_tolerance
 
@@ -39,7 +39,7 @@ def test_a_recorded_cell_projects_onto_its_labels(synthetic_model, method):
         for mode, label in labels.items():
             assert weights[mode][label] == pytest.approx(1.0, abs=1e-6)
             assert sum(weights[mode].values()) == pytest.approx(1.0, abs=1e-12)
-        assert dict(synthetic_model.classify(tensor.motion(cell))) == labels
+        assert dict(classify(synthetic_model, tensor.motion(cell))) == labels
 
 
 def test_projection_of_a_blend_recovers_its_weights(synthetic_model):
@@ -135,7 +135,7 @@ def left_out(clips):
 
 
 def test_left_out_clips_are_classified(model, left_out):
-    results = [model.classify(m) for m in left_out]
+    results = [classify(model, m) for m in left_out]
     assert all(r["style"] == m.labels["style"] for r, m in zip(results, left_out))
     actors = sum(r["actor"] == m.labels["actor"] for r, m in zip(results, left_out))
     assert actors >= 0.8 * len(left_out)
@@ -149,7 +149,7 @@ def test_classification_confidence_is_what_left_out_takes_bear_out(model, left_o
     n_cells = int(model.tensor.observed.sum())
     assert checks.new_take_mode == "repetition" and sorted(checks.margins) == ["actor", "style"]
     assert all(len(checks.margins[m]) == len(checks.right[m]) == n_cells for m in checks.margins)
-    results = [model.classify(m, checks=checks) for m in left_out]
+    results = [classify(model, m, checks=checks) for m in left_out]
     for mode in ("actor", "style"):
         shares, right = [], 0
         for result, clip in zip(results, left_out):
@@ -173,7 +173,7 @@ def test_one_take_per_cell_checks_nothing(synthetic_model):
     single = MotionModel(build_tensor([tensor.motion(c) for c in tensor.cells() if c[-1] == 0], align=None))
     checks = classification_checks(single)
     assert all(len(v) == 0 for v in checks.margins.values())
-    result = single.classify(tensor.motion((1, 0, 1)), checks=checks)
+    result = classify(single, tensor.motion((1, 0, 1)), checks=checks)
     assert set(result.checked.values()) == {None} and result.not_in_model == ("repetition",)
 
 
@@ -302,14 +302,14 @@ def test_confidence_is_the_leave_one_out_error_and_grows_outside_the_hull(model,
     cell = {"actor": "mm", "style": "grabHighR", "repetition": 3}
     index = tensor.cell_index(cell)
     one_hot = {m: {v: 1.0} for m, v in cell.items()}
-    curve = three.confidence(one_hot)
+    curve = confidence(three, one_hot, errors)
     assert curve.shape == (tensor.n_frames,)
     np.testing.assert_array_equal(curve, errors[(slice(None),) + index])
     data = tensor.cell_data(index)
     rows = projected_weights(model, data, "joint")
     assert len(rows[2]) == 2   # projected into the model of repetitions 1-2
-    inside = three.confidence({"actor": {"bd": 0.5, "tr": 0.5}})
-    outside = three.confidence({"actor": {"bd": 1.5, "tr": -0.5}})
+    inside = confidence(three, {"actor": {"bd": 0.5, "tr": 0.5}}, errors)
+    outside = confidence(three, {"actor": {"bd": 1.5, "tr": -0.5}}, errors)
     assert np.all(outside > inside) and np.all(inside > 0)
     assert 1.0 < np.nanmean(errors) < 45.0   # degrees, not radians
 
@@ -319,7 +319,7 @@ def test_a_clip_folds_into_an_imputed_cell_as_a_rebuild_would(synthetic_model):
     new, rest = clips[-1], clips[:-1]
     cell = {m: new.labels[m] for m in ("actor", "style", "repetition")}
     small = MotionModel(build_tensor(rest, align=None, fill="impute", takes="all"))
-    folded, report = small.add(new, cell, compare=True)
+    folded, report = add(small, new, cell, compare=True)
     index = folded.tensor.cell_index(cell)
     assert folded.tensor.observed.all() and report["cell"] == cell and report["new_labels"] == {}
     np.testing.assert_array_equal(folded.tensor.cell_data(index), prepare_clip(small.tensor, new)[0])
@@ -330,16 +330,16 @@ def test_a_clip_folds_into_an_imputed_cell_as_a_rebuild_would(synthetic_model):
     for e_total in (report["e_total"], report["e_total_rebuild"], rebuilt.e_total()):
         assert e_total <= angle_tolerance(tolerance, 1.0 - tolerance)
     with pytest.raises(MotionTensorError, match="already holds"):
-        folded.add(new, cell)
+        add(folded, new, cell)
     with pytest.raises(MotionTensorError, match="label for each natural mode"):
-        folded.add(new, {"actor": "A1"})
+        add(folded, new, {"actor": "A1"})
 
 
 def test_a_clip_with_a_new_label_extends_its_mode(synthetic_model):
     clip = synthetic_motions(n_actors=3, n_styles=2, n_repetitions=3)[2]
     assert clip.labels["repetition"] == 3
     cell = {m: clip.labels[m] for m in ("actor", "style", "repetition")}
-    folded, report = synthetic_model.add(clip, cell)
+    folded, report = add(synthetic_model, clip, cell)
     assert report["new_labels"] == {"repetition": 3}
     assert folded.tensor.labels["repetition"] == [1, 2, 3] and folded.ranks["repetition"] == 3
     assert folded.tensor.observed.sum() == synthetic_model.tensor.observed.sum() + 1

@@ -111,3 +111,12 @@ def test_core_never_imports_blender():
     assert offenders == []
     code = "import sys, motion_tensor; sys.exit('bpy' in sys.modules or 'mathutils' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+
+
+def test_the_tensor_package_imports_nothing_from_analysis():
+    """Analysis runs a model backwards and sits above the tensor package; nothing climbs back up to it."""
+    climbs = sorted(f"{name} imports {module}" for name, modules in import_graph().items()
+                    if name == "ext.motion_tensor.tensor" or name.startswith("ext.motion_tensor.tensor.")
+                    for module in modules
+                    if module == "ext.motion_tensor.analysis" or module.startswith("ext.motion_tensor.analysis."))
+    assert climbs == []

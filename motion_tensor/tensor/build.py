@@ -57,7 +57,7 @@ from ..preprocess import normalize_root, orientation_filter, resample
 from ..retarget import find_bone_map, retarget as retarget_motion
 from .decomposition import impute_missing
 from .takes import choose_takes
-from ..timing import source_times
+from .timing import source_times
 
 __all__ = ["build_tensor", "MotionTensor", "Representation", "build_report"]
 

@@ -43,8 +43,8 @@ from ..files import atomic_write
 from ..skeleton import Motion, Skeleton
 from .build import TECHNICAL_MODES, MotionTensor
 from .decomposition import full_ranks, hooi, hosvd, multi_mode_dot, single_blas_thread
-from ..timing import blended_timing, retime
 from .metrics import memory_percent, tensor_rotation_errors
+from .timing import blended_timing, retime
 
 __all__ = ["MotionModel", "load_model", "MODEL_FORMAT", "MODEL_FORMAT_VERSION"]
 
@@ -256,7 +256,7 @@ class MotionModel:
             cell with the largest weight in every mode.
         timing : bool
             Also blend the cells' time-warp curves with the same weights
-            (:func:`motion_tensor.analysis.blended_timing`), so the motion
+            (:func:`motion_tensor.tensor.timing.blended_timing`), so the motion
             takes the blended duration instead of the reference's.  Needs a
             tensor that kept its warping paths (built by this version).
 
@@ -280,38 +280,6 @@ class MotionModel:
         if not timing:
             return motion
         return retime(motion, blended_timing(self.tensor, rows))
-
-    # -- analysis (motion_tensor.analysis) -------------------------------------------
-
-    def project(self, motion: Motion, method: str = "joint") -> dict[str, dict]:
-        """Per natural mode, how much of each label a new clip is (:func:`motion_tensor.analysis.project`)."""
-        from ..analysis import project
-        return project(self, motion, method=method)
-
-    def classify(self, motion: Motion, by: str = "weights", method: str = "joint", checks=None):
-        """The nearest label per natural mode, with ``.confidence`` per mode (:func:`motion_tensor.analysis.classify`)."""
-        from ..analysis import classify
-        return classify(self, motion, by=by, method=method, checks=checks)
-
-    def transfer(self, motion: Motion, weights: Mapping, as_clip: bool = True) -> Motion:
-        """The clip with the named modes' weights replaced (:func:`motion_tensor.analysis.transfer`)."""
-        from ..analysis import transfer
-        return transfer(self, motion, weights, as_clip=as_clip)
-
-    def confidence(self, weights: Mapping | None = None) -> np.ndarray:
-        """Estimated error (degrees) per frame of ``synthesize(weights)`` (:func:`motion_tensor.analysis.confidence`).
-
-        The leave-one-out errors it sums are computed on the first call and kept.
-        """
-        from ..analysis import confidence, leave_one_out_errors
-        if getattr(self, "_leave_one_out", None) is None:
-            self._leave_one_out = leave_one_out_errors(self)
-        return confidence(self, weights, self._leave_one_out)
-
-    def add(self, motion: Motion, cell: Mapping, compare: bool = False):
-        """``(new model, report)`` with a clip folded in (:func:`motion_tensor.analysis.add`)."""
-        from ..analysis import add
-        return add(self, motion, cell, compare=compare)
 
     # -- errors --------------------------------------------------------------------
 

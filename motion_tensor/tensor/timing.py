@@ -13,9 +13,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .errors import MotionTensorError
-from .preprocess import _sample_at
-from .skeleton import Motion
+from ..errors import MotionTensorError
+from ..preprocess import _sample_at
+from ..skeleton import Motion
 
 __all__ = ["TIMING_STRETCH", "source_times", "blended_timing", "retime", "source_frames"]
 
