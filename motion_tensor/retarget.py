@@ -55,6 +55,7 @@ from .rotations import (
     IDENTITY, matrix_to_quat, quat_apply, quat_conjugate, quat_multiply, quat_normalize,
     quat_to_matrix,
 )
+from .root_motion import RootMotion, check_root_motion_mode, root_motion as _root_motion
 from .skeleton import Motion, Skeleton
 
 __all__ = ["BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map",
@@ -577,7 +578,7 @@ def _cached_plan(source: Skeleton, target: Skeleton, pairs: Mapping[str, str]) -
 def retarget(motion: Motion, target: Skeleton,
              bone_map: "Mapping[str, str] | BoneMap | None" = None, *,
              source_pose: Motion | None = None, target_pose: Motion | None = None,
-             fix_feet: bool = False) -> Motion:
+             fix_feet: bool = False, root_motion: str | None = None) -> "Motion | RootMotion":
     """The motion played on ``target``, frame for frame.
 
     Parameters
@@ -598,20 +599,30 @@ def retarget(motion: Motion, target: Skeleton,
         target's own foot geometry (ankle height, foot and toe length) is
         compensated by putting each planted foot's lowest point on the floor,
         and no toe ends below it.
+    root_motion : {"KEEP", "IN_PLACE", "OBJECT"}, optional
+        Split the result's root travel as :func:`~motion_tensor.root_motion.root_motion`
+        does, after the feet are fixed (so that ``'OBJECT'``'s world pose keeps them
+        planted); the result is then that :class:`~motion_tensor.root_motion.RootMotion`.
 
     Returns
     -------
-    Motion
+    Motion or RootMotion
         On ``target``, at the motion's frame rate, with labels kept and
         ``metadata["retargeted_from"]`` (the source skeleton's root name) and
-        ``metadata["leg_length_ratio"]`` (target over source) added.
+        ``metadata["leg_length_ratio"]`` (target over source) added; a
+        RootMotion of it when ``root_motion`` is given.
 
     Raises
     ------
     MotionTensorError
         If the map names joints either skeleton lacks or pairs a target joint
-        twice, or the legs or neck cannot be found on either rig.
+        twice, the legs or neck cannot be found on either rig, or ``root_motion``
+        is not a mode.
     """
+    if root_motion is not None:
+        check_root_motion_mode(root_motion, f"retarget {motion.name!r}")
+        return _root_motion(retarget(motion, target, bone_map, source_pose=source_pose,
+                                     target_pose=target_pose, fix_feet=fix_feet), root_motion)
     if not isinstance(target, Skeleton):
         raise MotionTensorError(f"retarget: the target must be a Skeleton, got "
                                 f"{type(target).__name__}")

@@ -36,7 +36,7 @@ from ..rotations import quat_apply, quat_normalize
 from ..skeleton import Motion
 from .landmarks import END_SITE_SUFFIX, BodyPoint, find_landmarks, side_and_part
 
-__all__ = ["facing_direction", "heading_angle", "rest_forward", "up_rotation"]
+__all__ = ["facing_direction", "facing_directions", "heading_angle", "rest_forward", "up_rotation"]
 
 _UP = {"y": 1, "z": 2}
 _SIDE_SIGNS = {"left": 1.0, "right": -1.0, None: 0.0}
@@ -74,8 +74,8 @@ def _point(positions: np.ndarray, columns: dict[str, int], point: BodyPoint) -> 
     return sum(weight * positions[columns[ref]] for ref, weight in point.terms)
 
 
-def _hip_axis(motion: Motion, frame: int, hips) -> np.ndarray | None:
-    """Right hip to left hip in ``frame``, or None when the hips are not found."""
+def _hip_axes(motion: Motion, hips) -> np.ndarray | None:
+    """Right hip to left hip in every frame ``(F, 3)``, or None when the hips are not found."""
     if hips is None:
         points = find_landmarks(motion.skeleton).points
         if "left_hip" not in points or "right_hip" not in points:
@@ -87,7 +87,7 @@ def _hip_axis(motion: Motion, frame: int, hips) -> np.ndarray | None:
                    for ref, _ in point.terms if ref not in columns})
     for k, j in enumerate(ends):
         columns[skel.names[j] + END_SITE_SUFFIX] = skel.n_joints + k
-    positions = motion[frame].positions(end_sites=ends)[0]
+    positions = np.moveaxis(motion.positions(end_sites=ends), 1, 0)     # (J + E, F, 3)
     return _point(positions, columns, hips[0]) - _point(positions, columns, hips[1])
 
 
@@ -111,19 +111,27 @@ def facing_direction(motion: Motion, frame: int = 0,
         forward (see the module docstring); +x when that too points straight
         up or down.
     """
+    return facing_directions(motion[frame], hips)[0]
+
+
+def facing_directions(motion: Motion,
+                      hips: "tuple[BodyPoint, BodyPoint] | None" = None) -> np.ndarray:
+    """:func:`facing_direction` of every frame at once: unit ground-plane vectors ``(F, 3)``."""
     skel = motion.skeleton
     up = _up_vector(skel.up_axis)
-    axis = _hip_axis(motion, frame, hips)
+    forward = quat_apply(quat_normalize(motion.rotations[:, 0]), rest_forward(motion))
+    forward -= (forward @ up)[:, None] * up
+    length = np.linalg.norm(forward, axis=1, keepdims=True)
+    forward = np.where(length < 1e-9, np.eye(3)[0], forward / np.maximum(length, 1e-300))
+    axis = _hip_axes(motion, hips)
     if axis is not None:
-        ground = axis - (axis @ up) * up
-        if np.linalg.norm(ground) >= _MIN_GROUND_SHARE * np.linalg.norm(axis) > 0:
-            forward = np.cross(ground, up)
-            return forward / np.linalg.norm(forward)
-    forward = quat_apply(quat_normalize(motion.rotations[frame, 0]), rest_forward(motion))
-    forward -= (forward @ up) * up
-    if np.linalg.norm(forward) < 1e-9:
-        return np.eye(3)[0]
-    return forward / np.linalg.norm(forward)
+        ground = axis - (axis @ up)[:, None] * up
+        share = np.linalg.norm(ground, axis=1)
+        by_hips = (share >= _MIN_GROUND_SHARE * np.linalg.norm(axis, axis=1)) & (share > 0)
+        hips_forward = np.cross(ground, up)
+        hips_forward /= np.maximum(np.linalg.norm(hips_forward, axis=1, keepdims=True), 1e-300)
+        forward = np.where(by_hips[:, None], hips_forward, forward)
+    return forward
 
 
 def heading_angle(direction: np.ndarray, up_axis: str) -> float:
