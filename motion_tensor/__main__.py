@@ -322,11 +322,11 @@ def quality_table(groups: dict[str, list]) -> list[str]:
 
 
 def _parse_ranks(text: str) -> dict[str, int]:
+    from .tensor.ranks import parse_rank_setting
     try:
-        return {mode.strip(): int(rank) for mode, rank in
-                (item.split("=") for item in text.split(",") if item.strip())}
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"ranks must read mode=rank,mode=rank, got {text!r}") from None
+        return parse_rank_setting(text, where="--ranks")
+    except MotionTensorError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def command_quality(args: argparse.Namespace) -> int:

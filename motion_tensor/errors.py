@@ -158,3 +158,8 @@ class FileWriteError(MotionTensorError, OSError):
 
     def __reduce__(self):
         return type(self), (self.path, self.reason, self.errno)
+
+
+def quoted(text: str, limit: int = 40) -> str:
+    """User input to echo in a message: ``repr`` of ``text`` cut to ``limit`` characters."""
+    return repr(text if len(text) <= limit else text[:limit - 3] + "...")

@@ -73,7 +73,7 @@ def show_comparison(operator, context, clip, ranks: dict, original_side: str | N
     """Key the clip's aligned original and its reconstruction at ``ranks`` on the compare armatures,
     captioned; returns the armatures by role and E_mot.  ``original_side`` shows a blind pair: side
     by side, the original on side "A" (left) or "B" (right), one colour, captions "A" and "B" only."""
-    from ..motion_tensor.ratings import format_ranks
+    from ..motion_tensor.tensor.ranks import format_ranks
     from ..motion_tensor.tensor.metrics import e_mot
     from . import bridge
 
@@ -153,7 +153,7 @@ class MOTION_TENSOR_OT_compare(NeedsModel, bpy.types.Operator):
     match_scene_timing: BoolProperty(**MATCH_SCENE_TIMING)
 
     def execute(self, context):
-        from ..motion_tensor.ratings import parse_rank_setting
+        from ..motion_tensor.tensor.ranks import parse_rank_setting
         scene = context.scene
         settings = scene.motion_tensor
         with SceneChange(self, context, "Cannot compare") as change:
