@@ -25,6 +25,7 @@ from .physics import (
 )
 from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
 from .root_motion import ROOT_MOTION_MODES, RootMotion, root_motion
+from .batch import BatchItem, retarget_files
 from .tensor import (
     MotionModel, MotionTensor, TakeSelection, blended_timing, build_report, build_tensor, choose_takes, e_mot,
     e_total, hosvd, load_model, memory_percent, pca_baseline, retime, source_frames,
@@ -56,7 +57,7 @@ __all__ = [
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
     "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
-    "root_motion", "RootMotion", "ROOT_MOTION_MODES",
+    "root_motion", "RootMotion", "ROOT_MOTION_MODES", "retarget_files", "BatchItem",
     "build_tensor", "build_report", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel",
     "load_model", "memory_percent",
     "e_mot", "e_total", "pca_baseline", "synthetic_motions", "motion_quality", "MotionQuality",

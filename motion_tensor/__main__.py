@@ -32,6 +32,15 @@ quality --data DIR [--model A+B ...] [--repetitions N] [--ranks frame=12,dof=16]
     blends, each style alone, the default weights and truncated
     reconstructions; each entry the median and the worst over the group.
     Without ``--model``, the classes with the most clips, in pairs.
+retarget DIR --target RIG --out OUT [--files F ...] [--bone-map PRESET] [--no-fix-feet]
+         [--root-motion KEEP|IN_PLACE]
+    Every clip file under DIR (or the files given, relative to DIR) retargeted
+    onto the skeleton of RIG (any clip or skeleton file), one BVH per clip in
+    OUT (DIR's subfolders kept, written atomically, in RIG's units): feet
+    planted unless --no-fix-feet, root motion kept or removed (IN_PLACE); a
+    file that cannot be read or retargeted is skipped and named, and the
+    summary counts both.  OBJECT root motion needs an object, which a BVH
+    file lacks: it is refused (see :mod:`motion_tensor.batch`).
 
 Each command is a function taking the parsed arguments and returning an exit
 status; a new command adds a sub-parser in :func:`build_parser`.
@@ -364,6 +373,55 @@ def command_quality(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_retarget(args: argparse.Namespace) -> int:
+    from .batch import retarget_files, save_retargeted_bvh
+    from .formats import clip_paths, load
+
+    data, out = Path(args.directory), Path(args.out)
+    if args.root_motion == "OBJECT":
+        print("error: --root-motion OBJECT moves the travel onto an object, and a BVH file has none; "
+              "use KEEP (the root carries the travel) or IN_PLACE", file=sys.stderr)
+        return 2
+    if not data.is_dir():
+        print(f"error: {data} is not a folder", file=sys.stderr)
+        return 2
+    try:
+        target = load(args.target).skeleton
+        paths = [data / f for f in args.files] if args.files else clip_paths(data)
+        items = retarget_files(paths, target, args.bone_map, fix_feet=not args.no_fix_feet,
+                               root_motion=args.root_motion)
+        out.mkdir(parents=True, exist_ok=True)
+        written, skipped = 0, []
+        taken: dict[Path, Path] = {}
+        for done, item in enumerate(items, 1):
+            relative = item.path.relative_to(data) if item.path.is_relative_to(data) else Path(item.path.name)
+            destination = out / relative.with_suffix(".bvh")
+            reason = item.reason
+            if reason is None and destination.resolve() in taken:
+                reason = f"{relative}: its output {destination} is already {taken[destination.resolve()]}'s"
+            if reason is None and destination.resolve() == item.path.resolve():
+                reason = f"{relative}: its output {destination} is the file itself"
+            if reason is None:
+                try:
+                    destination.parent.mkdir(parents=True, exist_ok=True)
+                    save_retargeted_bvh(item, destination)
+                except (MotionTensorError, OSError) as error:
+                    reason = f"{relative}: {error}"
+            if reason is not None:
+                skipped.append(reason)
+                print(f"[{done}/{len(paths)}] skipped {reason}", file=sys.stderr)
+                continue
+            taken[destination.resolve()] = relative
+            written += 1
+            notes = "".join(f" ({note})" for note in item.notes)
+            print(f"[{done}/{len(paths)}] {relative} -> {destination}{notes}")
+    except MotionTensorError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"retargeted {written}, skipped {len(skipped)}" + "".join(f"\n  skipped {r}" for r in skipped))
+    return 1 if skipped else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m motion_tensor",
                                      description="Multilinear motion models from mocap clips.")
@@ -404,6 +462,21 @@ def build_parser() -> argparse.ArgumentParser:
                          metavar="MODE=R,...", help="truncation of the reconstructions "
                                                     "(default frame=12,dof=16)")
     quality.set_defaults(run=command_quality)
+    batch = commands.add_parser("retarget", help="a folder of clips onto one rig, one BVH per clip")
+    batch.add_argument("directory", metavar="DIR", help="folder of clip files (.amc/.bvh, recursively)")
+    batch.add_argument("--target", required=True, metavar="RIG",
+                       help="a clip or skeleton file (.bvh, .asf, .amc) whose skeleton to animate")
+    batch.add_argument("--out", required=True, metavar="OUT", help="folder for the BVH files")
+    batch.add_argument("--files", nargs="+", metavar="F", help="only these files, relative to DIR")
+    batch.add_argument("--bone-map", metavar="PRESET", help="bone-map preset (JSON, save_bone_map's) "
+                                                            "for every file; default: found per file")
+    batch.add_argument("--no-fix-feet", action="store_true",
+                       help="leave the feet as retargeted (default: planted where the source's touch "
+                            "the floor)")
+    batch.add_argument("--root-motion", choices=("KEEP", "IN_PLACE", "OBJECT"), default="KEEP",
+                       help="KEEP the travel in the root (default) or remove it, IN_PLACE; OBJECT is "
+                            "refused, a BVH file has no object")
+    batch.set_defaults(run=command_retarget)
     return parser
 
 
