@@ -11,6 +11,14 @@ rig, and HDM05's clip there and back.  Timed in the same run: retargeting
 64 frames (map given, plan cached, as the live path calls it), the bone map
 itself, and forward kinematics of the same 64 frames for scale.
 
+Feet (issue 22 §2): CMU subject 02's walks (02_01, 02_02), jumps (02_04) and
+run (02_03) onto the Mixamo-named, HDM05 and PyMO rigs with ``fix_feet=True``,
+measured on the source's own floor (``find_floor``) and on that floor carried
+onto the target: contact overlap (IoU) with the source's contacts >= 0.8,
+contacts as ``toe_contacts`` sees them (lowest toe < 3 cm up and < 0.5 m/s,
+scaled by the leg-length ratio); lowest toe >= -1 cm (scaled); toe speed near
+the floor <= 1.2x the source's (scaled).
+
 Usage::
 
     python benchmarks/retarget.py [--repeats 15]
@@ -34,7 +42,9 @@ sys.path.insert(0, str(REPO_ROOT))
 from motion_tensor.formats import load  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
 from motion_tensor.report import run_times  # noqa: E402
-from motion_tensor.retarget import bone_map, leg_length, retarget  # noqa: E402
+from motion_tensor.physics.contacts import find_floor  # noqa: E402
+from motion_tensor.quality import motion_quality, toe_contacts  # noqa: E402
+from motion_tensor.retarget import _up_conversion, bone_map, leg_length, retarget  # noqa: E402
 
 RIGS = {
     "HDM05": "hdm05/cut_amc/grabHighR/HDM_bd_grabHighR_001_120.amc",
@@ -42,6 +52,8 @@ RIGS = {
     "CC": "cmu_bvh_iclone/007_01.bvh",
     "PyMO": "bvh_fixtures/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh",
 }
+FEET_CLIPS = ("02_01", "02_02", "02_04", "02_03")
+FEET_RIGS = ("Mixamo", "HDM05", "PyMO")
 LIMBS = {"thigh": ("hip", "knee"), "shank": ("knee", "ankle"),
          "upper arm": ("shoulder", "elbow"), "forearm": ("elbow", "wrist")}
 
@@ -67,6 +79,34 @@ def hip_height(motion) -> float:
     joints = find_landmarks(motion.skeleton).joints()
     up = "xyz".index(motion.skeleton.up_axis)
     return float(np.median(motion.positions()[:, [joints["left_hip"], joints["right_hip"]], up]))
+
+
+def feet_table(data: Path, clips) -> None:
+    print(f"{'fix_feet: clip -> rig':<24}{'IoU plain':>10}{'IoU fixed':>10}"
+          f"{'lowest toe cm':>16}{'toe m/s':>16}{'limit':>7}")
+    worst = 1.0
+    for name in FEET_CLIPS:
+        walk = load(data / "cmu_asfamc" / "02" / f"{name}.amc")
+        floor = find_floor(walk)
+        source, source_contacts = motion_quality(walk, floor), toe_contacts(walk, floor)
+        for rig_name in FEET_RIGS:
+            rig = clips[rig_name].skeleton
+            plain, fixed = retarget(walk, rig), retarget(walk, rig, fix_feet=True)
+            ratio = fixed.metadata["leg_length_ratio"]
+            on_target = floor.moved(ratio, _up_conversion(walk.skeleton.up_axis, rig.up_axis))
+            overlaps = []
+            for motion in (plain, fixed):
+                contacts = toe_contacts(motion, on_target, scale=ratio)
+                overlaps.append((contacts & source_contacts).sum()
+                                / max(1, (contacts | source_contacts).sum()))
+            if name != "02_03":
+                worst = min(worst, overlaps[1])
+            before, after = motion_quality(plain, on_target), motion_quality(fixed, on_target)
+            print(f"{name + ' -> ' + rig_name:<24}{overlaps[0]:10.2f}{overlaps[1]:10.2f}"
+                  f"{100 * before.min_toe_height / ratio:8.1f} -> {100 * after.min_toe_height / ratio:<4.1f}"
+                  f"{before.toe_speed_low:8.2f} -> {after.toe_speed_low:<4.2f}"
+                  f"{1.2 * source.toe_speed_low * ratio:7.2f}")
+    print(f"\nworst contact IoU with fix_feet on the walks and jumps: {worst:.2f} (target >= 0.8)\n")
 
 
 def main(argv=None) -> int:
@@ -98,6 +138,7 @@ def main(argv=None) -> int:
         print(f"{source + ' -> ' + target:<24}{cells}{hip_height(result) / hip_height(clip):12.3f}"
               f"{ratio:10.3f}")
     print(f"\nworst 95th percentile: {worst:.2f} deg (target <= 12)\n")
+    feet_table(data, clips)
 
     clip, rig = clips["HDM05"][:64], clips["CC"].skeleton
     mapping = bone_map(clip.skeleton, rig)

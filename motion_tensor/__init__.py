@@ -19,9 +19,9 @@ from .warping import align_motions, cost_matrix, dtw_path, multiscale_dtw_path, 
 from .preprocess import (Glitch, find_glitches, normalize_root, orientation_filter, preprocess, repair_glitches,
                          resample)
 from .physics import (
-    blended_contacts, cell_contacts, center_of_mass, com_acceleration, find_landmarks, fix_foot_skate,
-    flight_phases, foot_contacts, foot_skate, motion_features, segment_angular_momenta, segment_map,
-    whole_body_angular_momentum,
+    Floor, blended_contacts, cell_contacts, center_of_mass, com_acceleration, find_floor, find_landmarks,
+    fix_foot_skate, flight_phases, foot_contacts, foot_skate, motion_features, segment_angular_momenta,
+    segment_map, whole_body_angular_momentum,
 )
 from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
 from .root_motion import ROOT_MOTION_MODES, RootMotion, root_motion
@@ -31,7 +31,7 @@ from .tensor import (
     e_total, hosvd, load_model, memory_percent, pca_baseline, retime, source_frames,
 )
 from .synthetic import synthetic_motions
-from .quality import MotionQuality, motion_quality
+from .quality import MotionQuality, motion_quality, toe_contacts
 from .ratings import (
     RATING_SCALE, RatingSession, analyse_ratings, import_ratings, load_session, model_clips,
     parse_rank_settings, rating_session, read_rating_sheet, read_ratings_csv, session_rows, key_path,
@@ -56,6 +56,7 @@ __all__ = [
     "segment_map", "center_of_mass", "com_acceleration", "segment_angular_momenta",
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
+    "Floor", "find_floor", "toe_contacts",
     "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
     "root_motion", "RootMotion", "ROOT_MOTION_MODES", "retarget_files", "BatchItem",
     "build_tensor", "build_report", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel",

@@ -35,11 +35,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .physics.contacts import Floor
 from .physics.landmarks import END_SITE_SUFFIX, BodyPoint, end_site_ref, find_landmarks
 from .rotations import quat_angle, quat_apply
 from .skeleton import Motion, Skeleton
 
-__all__ = ["MotionQuality", "motion_quality", "QUALITY_COLUMNS", "NEAR_FLOOR", "CONTACT_HEIGHT",
+__all__ = ["MotionQuality", "motion_quality", "toe_contacts", "QUALITY_COLUMNS", "NEAR_FLOOR", "CONTACT_HEIGHT",
            "SKATE_SPEED"]
 
 #: The lowest toe point counts as near the floor below this height (m) for ``toe_speed_low``.
@@ -143,14 +144,16 @@ def _format(value: float | None, name: str) -> str:
     return f"{value:.2f}" if name == "toe_speed_low" else f"{value:.1f}"
 
 
-def motion_quality(motion: Motion, floor: float = 0.0) -> MotionQuality:
+def motion_quality(motion: Motion, floor: "float | Floor" = 0.0) -> MotionQuality:
     """Measure what an animator sees in ``motion``, from the motion alone.
 
     Parameters
     ----------
     motion : Motion
-    floor : float
-        Height of the floor along the skeleton's up axis, metres.
+    floor : float or Floor
+        Height of the floor along the skeleton's up axis, metres, or a plane
+        (:func:`~motion_tensor.physics.contacts.find_floor`: a capture floor may
+        tilt); heights are measured along the up axis.
 
     Returns
     -------
@@ -238,7 +241,9 @@ def _toe_measures(motion: Motion, points: np.ndarray, toes: list[list[BodyPoint]
     padded = [point for side in toes for point in side + side[-1:] * (width - len(side))]
     tracks = np.einsum("pk,fkc->pfc", _weights(skel, padded, sites), points)
     tracks = tracks.reshape((len(toes), width) + tracks.shape[1:])    # (feet, P, F, 3)
-    heights = tracks[..., up] - floor                                # (feet, P, F)
+    # A plane (a capture's tilted floor) or a height.
+    heights = (floor.heights(tracks, up) if isinstance(floor, Floor)
+               else tracks[..., up] - floor)                         # (feet, P, F)
     lowest = np.argmin(heights, axis=1)                              # (feet, F)
     foot_height = np.take_along_axis(heights, lowest[:, None], axis=1)[:, 0]
     horizontal = tracks.copy()
@@ -246,7 +251,8 @@ def _toe_measures(motion: Motion, points: np.ndarray, toes: list[list[BodyPoint]
     lowest_overall = foot_height.min(axis=0)
     min_toe_height = float(lowest_overall.min())
     # A toe resting on the floor is not below it: allow the rounding of the kinematics chain.
-    rounding = skel.n_joints * np.finfo(float).eps * (np.abs(points).max() + abs(floor))
+    rounding = skel.n_joints * np.finfo(float).eps * (np.abs(points).max()
+                                                      + abs(floor.offset if isinstance(floor, Floor) else floor))
     below_floor_share = float(np.mean(lowest_overall < -rounding))
     if motion.n_frames < 2:
         return min_toe_height, below_floor_share, None, None
@@ -261,6 +267,37 @@ def _toe_measures(motion: Motion, points: np.ndarray, toes: list[list[BodyPoint]
     contact = (foot_height[:, :-1] < CONTACT_HEIGHT) & (foot_height[:, 1:] < CONTACT_HEIGHT)
     skate_ratio = float(np.mean(np.any(contact & (step_speed > SKATE_SPEED), axis=0)))
     return min_toe_height, below_floor_share, toe_speed_low, skate_ratio
+
+
+def toe_contacts(motion: Motion, floor: "float | Floor" = 0.0, *, scale: float = 1.0
+                 ) -> np.ndarray:
+    """``(F, 2)`` bool, the contacts an onlooker sees: the lowest toe point (the toe points
+    :func:`motion_tensor.quality.motion_quality` measures) within 3 cm of ``floor`` and
+    slower than 0.5 m/s horizontally, both times ``scale`` (e.g. a retarget's hip-height
+    ratio), as :data:`NEAR_FLOOR` and :data:`SKATE_SPEED` are for :func:`motion_quality`.
+    Nothing of the fix's own contacts; False for a foot without toes."""
+    skel = motion.skeleton
+    up = "xyz".index(skel.up_axis)
+    floor = floor if isinstance(floor, Floor) else Floor.level(floor, up)
+    found = find_landmarks(motion).points
+    contacts = np.zeros((motion.n_frames, 2), dtype=bool)
+    toes = _toe_points(motion)
+    if not toes or motion.n_frames < 2:
+        return contacts
+    sites = _end_site_joints(skel, [point for side in toes for point in side])
+    positions = motion.positions(end_sites=sites)
+    sides = [s for s, side in enumerate(_SIDES) if f"{side}_toe" in found]
+    for side, points in zip(sides, toes):
+        tracks = np.einsum("pk,fkc->pfc", _weights(skel, points, sites), positions)
+        heights = floor.heights(tracks, up)
+        lowest = np.argmin(heights, axis=0)
+        height = np.take_along_axis(heights, lowest[None], axis=0)[0]
+        flat = tracks.copy()
+        flat[..., up] = 0.0
+        speeds = np.linalg.norm(np.gradient(flat, axis=1), axis=-1) * motion.fps
+        speed = np.take_along_axis(speeds, lowest[None], axis=0)[0]
+        contacts[:, side] = (height < NEAR_FLOOR * scale) & (speed < SKATE_SPEED * scale)
+    return contacts
 
 
 # ---------------------------------------------------------------------------- hinges

@@ -594,11 +594,13 @@ def retarget(motion: Motion, target: Skeleton,
         frame is the T-pose, as the CMU conversions for iClone have.
     fix_feet : bool
         Plant the target's feet where the source's touch the floor
-        (:func:`~motion_tensor.physics.contacts.foot_contacts` of the source,
-        given to :func:`~motion_tensor.physics.contacts.fix_foot_skate`): the
-        target's own foot geometry (ankle height, foot and toe length) is
-        compensated by putting each planted foot's lowest point on the floor,
-        and no toe ends below it.
+        (:func:`~motion_tensor.physics.contacts.foot_contacts` of the source on
+        its own floor, :func:`~motion_tensor.physics.contacts.find_floor`: a
+        capture floor may sit above height 0 or tilt), given to
+        :func:`~motion_tensor.physics.contacts.fix_foot_skate` with that floor
+        scaled onto the target: the target's own foot geometry (ankle height,
+        foot and toe length) is compensated by putting each planted foot's
+        lowest point on the floor, and no toe ends below it.
     root_motion : {"KEEP", "IN_PLACE", "OBJECT"}, optional
         Split the result's root travel as :func:`~motion_tensor.root_motion.root_motion`
         does, after the feet are fixed (so that ``'OBJECT'``'s world pose keeps them
@@ -629,10 +631,13 @@ def retarget(motion: Motion, target: Skeleton,
     pairs = (find_bone_map(motion.skeleton, target).pairs if bone_map is None
              else _checked_pairs(bone_map, motion.skeleton, target, f"retarget {motion.name!r}"))
     if fix_feet:
-        from .physics.contacts import fix_foot_skate, foot_contacts
-        contacts = foot_contacts(motion)
-        return fix_foot_skate(retarget(motion, target, pairs, source_pose=source_pose,
-                                       target_pose=target_pose), contacts)
+        from .physics.contacts import find_floor, fix_foot_skate, foot_contacts
+        floor = find_floor(motion)
+        moved = retarget(motion, target, pairs, source_pose=source_pose, target_pose=target_pose)
+        # The target walks on the source's floor, carried over as its positions are.
+        on_target = floor.moved(moved.metadata["leg_length_ratio"],
+                                _up_conversion(motion.skeleton.up_axis, target.up_axis))
+        return fix_foot_skate(moved, foot_contacts(motion, floor), floor=on_target)
     if source_pose is None and target_pose is None:
         return _retarget(motion, target, pairs)
     # In a rig re-based on a pose, that pose is the rest: world rotations are taken

@@ -440,19 +440,39 @@ def test_hdm05_onto_real_rigs_and_back(real_rigs, rig):
     assert hip_height(there) / hip_height(clip) == pytest.approx(ratio, rel=0.05)
 
 
-def test_retargeted_walks_with_fix_feet_stand_on_the_floor_and_do_not_skate(mocap_dir):
-    from motion_tensor.quality import motion_quality
-    walk = load(mocap_dir / "cmu_asfamc" / "02" / "02_01.amc")
-    rigs = [load(mocap_dir / "bvh_fixtures" / "bvh-python" / "test_freebvh.bvh").skeleton,
-            load(sorted((mocap_dir / "hdm05" / "cut_amc" / "grabHighR").glob("*.amc"))[0]).skeleton]
-    source = motion_quality(walk)
-    for rig in rigs:
+WALKS_AND_HOPS = ("02_01", "02_02", "02_04")   # CMU subject 02: two walks, jumps on the spot
+
+
+@pytest.mark.parametrize("clip", WALKS_AND_HOPS)
+def test_retargeted_walks_and_hops_with_fix_feet_keep_the_sources_contacts(mocap_dir, clip):
+    # Issue 22 §2, measured on the source's own floor (subject 02's rises 1.8 cm per metre
+    # along the walks and its planted toes sit ~4.5 cm up) and on that floor carried onto
+    # the target: contacts as an onlooker sees them (lowest toe < 3 cm up, < 0.5 m/s, both
+    # scaled by the rig), never the fix's own.
+    from motion_tensor.physics.contacts import find_floor
+    from motion_tensor.quality import motion_quality, toe_contacts
+    from motion_tensor.retarget import _up_conversion
+    walk = load(mocap_dir / "cmu_asfamc" / "02" / f"{clip}.amc")
+    floor = find_floor(walk)
+    source, source_contacts = motion_quality(walk, floor), toe_contacts(walk, floor)
+    assert source_contacts.mean() > 0.3                      # the source stands on its floor
+    assert toe_contacts(walk, 0.0).mean() < 0.5 * source_contacts.mean()   # not on height 0
+    rigs = {"mixamo": "bvh_fixtures/bvh-python/test_freebvh.bvh",
+            "hdm05": "hdm05/cut_amc/grabHighR/HDM_bd_grabHighR_001_120.amc",
+            "pymo": "bvh_fixtures/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh"}
+    for name, path in rigs.items():
+        rig = load(mocap_dir / path).skeleton
         plain, fixed = retarget(walk, rig), retarget(walk, rig, fix_feet=True)
         ratio = fixed.metadata["leg_length_ratio"]
-        before, after = motion_quality(plain), motion_quality(fixed)
-        assert before.min_toe_height < -0.01 * ratio          # toes sank into the floor
-        assert after.min_toe_height >= -0.01 * ratio          # no longer, scaled by the rig
-        assert after.toe_speed_low <= 1.2 * source.toe_speed_low * ratio
+        on_target = floor.moved(ratio, _up_conversion(walk.skeleton.up_axis, rig.up_axis))
+        contacts = toe_contacts(fixed, on_target, scale=ratio)
+        overlap = (contacts & source_contacts).sum() / (contacts | source_contacts).sum()
+        assert overlap >= 0.8, name
+        before, after = motion_quality(plain, on_target), motion_quality(fixed, on_target)
+        assert before.min_toe_height < -0.01 * ratio, name     # toes sank into the floor
+        assert after.min_toe_height >= -0.01 * ratio, name     # no longer, scaled by the rig
+        assert after.toe_speed_low <= 1.2 * source.toe_speed_low * ratio, name
+        assert after.p99_pop <= before.p99_pop + 2.0, name     # no knee flipping over
         # The body keeps its path across the floor.
         up = "xyz".index(rig.up_axis)
         across = [k for k in range(3) if k != up]

@@ -10,7 +10,8 @@ foot skate and removes it.
 
 from .anthropometry import DE_LEVA_1996, BodyPoint, Segment, SegmentMap, segment_map
 from .landmarks import LANDMARK_NAMES, Landmarks, find_landmarks
-from .contacts import blended_contacts, cell_contacts, fix_foot_skate, foot_contacts, foot_skate
+from .contacts import (Floor, blended_contacts, cell_contacts, find_floor, fix_foot_skate, foot_contacts,
+                       foot_skate)
 from .features import (
     DEFAULT_BODY_MASS, DEFAULT_WINDOW, FEATURE_PRESETS, STANDARD_GRAVITY, CenterOfMass,
     center_of_mass, com_acceleration, com_velocity, feature_labels, flight_phases, foot_heights,
@@ -25,4 +26,5 @@ __all__ = [
     "foot_heights", "motion_features", "segment_angular_momenta", "smooth_derivative",
     "whole_body_angular_momentum",
     "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
+    "Floor", "find_floor",
 ]

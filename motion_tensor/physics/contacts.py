@@ -29,6 +29,11 @@ Every correction fades in and out over :data:`BLEND_SECONDS`.  Only the hip,
 knee and ankle rotations and the root translation change; the feet keep their
 world orientation and the upper body its joint rotations.
 
+:func:`find_floor` finds the floor a capture stands on (a plane through its
+resting feet: a capture floor may sit above height 0 or tilt); ``retarget(...,
+fix_feet=True)`` plants the target's feet on the source's floor carried over.
+:func:`motion_tensor.quality.toe_contacts` are the contacts an onlooker sees.
+
 A synthesized motion skates because averaging clips averages their foot
 paths; its contacts come from the clips it mixes: :func:`cell_contacts` finds
 the contacts of every cell of a tensor once, :func:`blended_contacts` weighs
@@ -58,8 +63,9 @@ from .anthropometry import segment_map
 from .landmarks import find_landmarks
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED",
-           "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "foot_contacts", "foot_skate", "fix_foot_skate",
-           "cell_contacts", "blended_contacts"]
+           "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
+           "MIN_SLOPE_SPAN", "KNEE_BEND", "Floor", "find_floor", "foot_contacts", "foot_skate",
+           "fix_foot_skate", "cell_contacts", "blended_contacts"]
 
 #: A contact starts below this height above the floor (m) ...
 CONTACT_HEIGHT = 0.04
@@ -87,7 +93,79 @@ CLEARANCE = CONTACT_HEIGHT
 #: foot ever more softly (see ``_soft_reach``).
 SOFT_REACH = 0.9
 
+#: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
+KNEE_BEND = np.radians(10.0)
+#: A floor is tilted along a horizontal direction only where the feet rest at places this far
+#: apart along it (m); a capture floor's tilt is a few cm per metre.
+MIN_SLOPE_SPAN = 1.0
+
 _SIDES = ("left", "right")
+
+
+@dataclass(frozen=True)
+class Floor:
+    """A floor plane: the points ``p`` with ``normal @ p == offset`` (``normal`` unit, up).
+
+    A capture's floor need not be the plane ``height == 0``: CMU subject 02's
+    walks rise 1.8 cm per metre along the walk, and its planted toes sit 0-5 cm
+    up.  :func:`find_floor` fits one to a motion's resting feet.
+    """
+
+    normal: np.ndarray
+    offset: float
+
+    @classmethod
+    def level(cls, height: float, up: int) -> "Floor":
+        return cls(np.eye(3)[up], float(height))
+
+    def heights(self, points: np.ndarray, up: int) -> np.ndarray:
+        """Height along axis ``up`` of ``points`` (``(..., 3)``) above the plane."""
+        return (points @ self.normal - self.offset) / self.normal[up]
+
+    def moved(self, scale: float = 1.0, rotation: np.ndarray | None = None) -> "Floor":
+        """The plane after the world is scaled by ``scale`` and then turned by the
+        quaternion ``rotation`` (w first), as :func:`~motion_tensor.retarget.retarget`
+        carries a motion's positions onto another rig."""
+        normal = self.normal if rotation is None else quat_apply(rotation, self.normal)
+        return Floor(normal, float(self.offset * scale))
+
+
+def find_floor(motion: Motion) -> Floor:
+    """The floor ``motion`` stands on: a plane through its feet's lowest points where they
+    rest (slower than :data:`CONTACT_SPEED`, the lowest half of those frames), tilted only
+    along horizontal directions in which they rest :data:`MIN_SLOPE_SPAN` apart, else level;
+    level at the typical lowest foot point (5th percentile) when the feet never rest."""
+    feet = _feet(motion)
+    up = feet.up
+    lowest = np.take_along_axis(feet.points, np.argmin(feet.points[..., up], axis=-1)[..., None, None],
+                                axis=2)[:, :, 0]                              # (2, F, 3)
+    heights = lowest[..., up]
+    if not heights.size:
+        return Floor.level(0.0, up)
+    speed = _touching_speed(feet, feet.points[..., up] - heights.min(), motion.fps)
+    resting = speed < CONTACT_SPEED
+    if resting.sum() < 3:
+        return Floor.level(float(np.percentile(heights.min(axis=0), 5)), up)
+    points = lowest[resting]
+    # Both feet rest at a place at once: keep the lower half, the foot on the floor.
+    points = points[points[:, up] <= np.median(points[:, up])]
+    across = [k for k in range(3) if k != up]
+    flat = points[:, across] - points[:, across].mean(axis=0)
+    _, _, directions = np.linalg.svd(flat, full_matrices=False)
+    along = flat @ directions.T                                               # principal axes
+    spans = np.percentile(along, 95, axis=0) - np.percentile(along, 5, axis=0)
+    tilted = spans >= MIN_SLOPE_SPAN
+    design = np.column_stack([along[:, tilted], np.ones(len(points))])
+    coefficients, *_ = np.linalg.lstsq(design, points[:, up], rcond=None)
+    slope = np.zeros(2)
+    slope[tilted] = coefficients[:-1]
+    # height = slope @ (directions @ (p_across - mean)) + c  ->  normal @ p = offset
+    gradient = np.zeros(3)
+    gradient[across] = directions.T @ slope
+    normal = np.eye(3)[up] - gradient
+    height_at_zero = coefficients[-1] - gradient[across] @ points[:, across].mean(axis=0)
+    size = np.linalg.norm(normal)
+    return Floor(normal / size, float(height_at_zero / size))
 
 
 @dataclass(frozen=True, eq=False)
@@ -236,10 +314,13 @@ def _hysteresis(strict: np.ndarray, loose: np.ndarray, min_frames: int) -> np.nd
     return out
 
 
-def foot_contacts(motion: Motion) -> np.ndarray:
-    """``(F, 2)`` bool: whether the left and the right foot touch the floor, per frame."""
+def foot_contacts(motion: Motion, floor: "Floor | None" = None) -> np.ndarray:
+    """``(F, 2)`` bool: whether the left and the right foot touch the floor, per frame.
+
+    Heights count from ``floor`` (e.g. :func:`find_floor`'s, for a capture whose floor is
+    tilted), by default from the clip's typical lowest foot point."""
     feet = _feet(motion)
-    heights = _heights(feet)
+    heights = _heights(feet) if floor is None else floor.heights(feet.points, feet.up)
     height = heights.min(axis=-1)
     speed = _touching_speed(feet, heights, motion.fps)
     min_frames = max(1, int(round(MIN_CONTACT * motion.fps)))
@@ -420,9 +501,9 @@ def _hinge_knees(skel: Skeleton, legs: np.ndarray) -> dict[int, tuple]:
 
 def _knee_turn(u, v, goal, axis, flexion_now, flexion_sign):
     """``(F,)`` angles (radians) to turn the shank ``v`` about ``axis`` (unit, world) at
-    the knee so that the ankle ends ``|goal|`` from the hip (``u``: hip to knee), on the
-    side of the straight leg the knee bends to now, and no flexion below 0 for a hinge
-    (``flexion_now`` radians, ``flexion_sign``; None for other knees)."""
+    the knee so that the ankle ends ``|goal|`` from the hip (``u``: hip to knee), the
+    smaller turn that leaves the flexion (``flexion_now`` radians about ``axis`` times
+    ``flexion_sign``) at 0 or more; the straightest leg allowed where neither does."""
     along = np.sum(v * axis, -1, keepdims=True) * axis
     across = v - along
     p = np.sum(u * across, -1)
@@ -432,9 +513,6 @@ def _knee_turn(u, v, goal, axis, flexion_now, flexion_sign):
     radius = np.maximum(np.hypot(p, q), 1e-12)
     straight = np.arctan2(q, p)             # the turn giving the straightest leg
     beta = np.arccos(np.clip((wanted - c0) / radius, -1.0, 1.0))
-    if flexion_sign is None:
-        side = np.where(straight > 0, -1.0, 1.0)
-        return straight + side * beta
     candidates = np.stack([straight + beta, straight - beta])
     candidates = (candidates + np.pi) % (2 * np.pi) - np.pi
     flexion = flexion_sign * ((flexion_now + candidates + np.pi) % (2 * np.pi) - np.pi)
@@ -461,7 +539,7 @@ def _soft_reach(goal: np.ndarray, own: np.ndarray, reach: np.ndarray) -> np.ndar
 
 
 def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
-                   floor: float = 0.0) -> Motion:
+                   floor: "float | Floor" = 0.0) -> Motion:
     """The motion with each foot held where it lands and never below the floor.
 
     Contacts are found on the motion itself (low and slow feet, with hysteresis); the
@@ -482,8 +560,9 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     motion : Motion
     contacts : array_like of bool, shape (F, 2), optional
         Left and right contacts of the motion's source.
-    floor : float
-        Height of the floor along the skeleton's up axis (m).
+    floor : float or Floor
+        Height of the floor along the skeleton's up axis (m), or a plane
+        (:func:`find_floor`); heights are measured along the up axis.
 
     Returns
     -------
@@ -497,7 +576,8 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     feet = _feet(motion)
     up = np.zeros(3)
     up[feet.up] = 1.0
-    heights = feet.points[..., feet.up] - floor                      # (2, F, P)
+    floor = floor if isinstance(floor, Floor) else Floor.level(floor, feet.up)
+    heights = floor.heights(feet.points, feet.up)                     # (2, F, P)
     blend = max(1, int(round(BLEND_SECONDS * fps)))
     planted = _planted(feet, heights, given, fps)
     offsets = _foot_offsets(feet, heights, planted, fps)
@@ -550,6 +630,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     world, row = _world_rotations(motion, list(feet.legs.ravel()))
     knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
     hinges = _hinge_knees(skel, feet.legs)
+    left = hips[0] - hips[1]                                          # (F, 3)
     turns = []
     for side in range(2):
         knee = int(knee_joints[side])
@@ -561,13 +642,26 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
             flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
             flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
         else:
-            axis = np.cross(thigh[side], shank[side])
-            size = np.linalg.norm(axis, axis=-1, keepdims=True)
-            toes = feet.points[side, :, -1] - ankles[side]
-            straight = np.cross(thigh[side], toes)  # a straight leg bends forwards
-            axis = np.where(size > 1e-6 * reach[side, :, None] ** 2, axis, straight)
+            # The knee bends about thigh x shank, turned to the side a knee flexes to: the
+            # body's left (a shank swung back from the thigh turns about it, whichever way
+            # the thigh points).  A leg near straight has a bend axis of no sign, which
+            # would flip from frame to frame and bend the knee backwards in every other
+            # one; below KNEE_BEND the body's axis takes over smoothly.
+            lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
+            bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
+            along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
+                                                                  keepdims=True), 1e-12)
+            straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
+            straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
+            bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
+            room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
+            axis = bent + room[:, None] * straight
             axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
-            flexion_now, sign = None, None
+            # Then it turns as a hinge about that axis does, never past straight: of the two
+            # solutions the one bending forwards (a turn about thigh x shank bends further).
+            flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
+                                     np.sum(thigh[side] * shank[side], -1))
+            sign = 1.0
         angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
                            flexion_now, sign)
         bend = _about(axis, angle)
