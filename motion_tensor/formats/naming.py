@@ -25,10 +25,13 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-__all__ = ["parse_clip_name", "clip_labels", "fps_from_name", "asf_candidates"]
+__all__ = ["parse_clip_name", "clip_labels", "action_labels", "fps_from_name", "asf_candidates"]
 
 _HDM05 = re.compile(r"HDM_(?P<actor>[^_]+)_(?P<style>.+)_(?P<take>\d+)_(?P<fps>\d+)\Z")
 _CMU = re.compile(r"(?P<actor>\d+)_(?P<take>\d+)\Z")
+# Blender names a copy "Walk.001"; its FBX importer names Actions "<object>|<take>[|<layer>]".
+_DUPLICATE = re.compile(r"\.\d{3}\Z")
+_CLIP_EXTENSION = re.compile(r"\.(bvh|amc|fbx)\Z", re.IGNORECASE)
 
 
 def parse_clip_name(stem: str) -> dict:
@@ -95,3 +98,46 @@ def clip_labels(stems: Iterable[str]) -> list[dict]:
         for rank, index in enumerate(members, start=1):
             labels[index]["repetition"] = rank
     return labels
+
+
+def _patterned_stem(name: str) -> str | None:
+    """The part of an Action or file name that follows the HDM05 or CMU pattern, if one does: the
+    whole name or one ``|``-separated part (the last first), without Blender's duplicate suffix
+    (``.001``) or a clip file's extension."""
+    for part in [name, *reversed(name.split("|"))]:
+        stem = _CLIP_EXTENSION.sub("", _DUPLICATE.sub("", part.strip()))
+        if parse_clip_name(stem):
+            return stem
+    return None
+
+
+def action_labels(names: Iterable[str], known: Iterable[str] = ()) -> list[dict]:
+    """Labels for clips named after Blender Actions (or files), repetitions ranked with ``known``.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The new clips' names: an Action's (``HDM_bd_grabHighR_001_120`` from
+        Blender's BVH importer, ``Armature|HDM_bd_grabHighR_001_120`` from its
+        FBX importer, ``02_01.001`` for a copy) or a file's.
+    known : iterable of str
+        Names of the clips already in the set, which the new takes rank after.
+
+    Returns
+    -------
+    list of dict
+        Per name that follows the HDM05 or CMU pattern (see
+        :func:`_patterned_stem`), :func:`clip_labels`' labels, ``repetition``
+        ranked among ``known`` and ``names``; per other name ``{"style": name}``
+        without the duplicate suffix, the actor and repetition left to the user.
+
+    Examples
+    --------
+    >>> action_labels(["Armature|HDM_bd_grabHighR_002_120", "Walk.001"], known=["HDM_bd_grabHighR_001_120"])
+    [{'dataset': 'HDM05', 'actor': 'bd', 'style': 'grabHighR', 'take': 2, 'repetition': 2}, {'style': 'Walk'}]
+    """
+    names, known = list(names), list(known)
+    stems = [_patterned_stem(name) or "" for name in known + names]
+    labels = clip_labels(stems)[len(known):]
+    return [entry if entry else {"style": _DUPLICATE.sub("", name.strip())}
+            for name, entry in zip(names, labels)]
