@@ -18,6 +18,7 @@ from .formats import (
 from .warping import align_motions, cost_matrix, dtw_path, multiscale_dtw_path, warp_to_reference
 from .preprocess import (Glitch, find_glitches, normalize_root, orientation_filter, preprocess, repair_glitches,
                          resample)
+from .glitches import repair_report
 from .physics import (
     Floor, blended_contacts, cell_contacts, center_of_mass, com_acceleration, find_floor, find_landmarks,
     fix_foot_skate, flight_phases, foot_contacts, foot_skate, motion_features, segment_angular_momenta,
@@ -52,7 +53,7 @@ __all__ = [
     "FORMATS", "FileFormat", "format_of", "clip_file_filter", "skeleton_file_filter", "SkeletonCache",
     "cost_matrix", "dtw_path", "multiscale_dtw_path", "warp_to_reference", "align_motions",
     "orientation_filter", "normalize_root", "resample", "preprocess", "Glitch", "find_glitches",
-    "repair_glitches",
+    "repair_glitches", "repair_report",
     "segment_map", "center_of_mass", "com_acceleration", "segment_angular_momenta",
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",

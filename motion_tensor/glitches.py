@@ -57,7 +57,7 @@ from .skeleton import Motion, Skeleton
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
-__all__ = ["Glitch", "find_glitches", "repair_glitches", "bone_axes", "step_limit",
+__all__ = ["Glitch", "find_glitches", "repair_glitches", "repair_report", "bone_axes", "step_limit",
            "MAX_TURN_RATE", "MAX_SPREAD"]
 
 #: Degrees per second no joint turns: 45° in one frame at HDM05's 120 Hz.
@@ -483,3 +483,19 @@ def repair_glitches(motion: Motion) -> Motion:
     return motion.copy(rotations=q, metadata={
         **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],
         "glitches_left": [g.to_dict() for g in left]})
+
+
+def repair_report(motions) -> list[str]:
+    """What :func:`repair_glitches` did to each of ``motions``, one line per clip that had glitches.
+
+    ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``, read from each
+    clip's ``metadata["glitches_repaired"]`` (and ``["glitches_left"]``: ``"..., not repaired"``),
+    as :func:`motion_tensor.load_many` with ``repair_glitches=True`` and ``build_tensor`` leave them.
+    """
+    lines = []
+    for motion in motions:
+        for key, outcome in (("glitches_repaired", "repaired"), ("glitches_left", "not repaired")):
+            glitches = [Glitch(**g) for g in motion.metadata.get(key, ())]
+            if glitches:
+                lines.append(f"{motion.name}: " + "; ".join(g.describe() for g in glitches) + f", {outcome}")
+    return lines

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from motion_tensor import MotionModel, build_report, build_tensor, find_glitches, load_many, repair_glitches
+from motion_tensor import (MotionModel, build_report, build_tensor, find_glitches, load_many, repair_glitches,
+                           repair_report)
 from motion_tensor.glitches import step_limit
 from motion_tensor.rotations import axis_angle_quat, quat_angle, quat_multiply, swing_twist, twist_angle
 from motion_tensor.skeleton import Motion, Skeleton
@@ -121,6 +122,24 @@ def test_the_rfemur_flip_of_bk_depositFloorR_007_is_repaired_with_the_knee_bent_
     before, after = _point_steps(clip)[:, joint("rtoes")], _point_steps(repaired)[:, joint("rtoes")]
     assert before[137] > 0.04 and before[205] > 0.04                            # the toes jumped 4 cm
     assert after[137] < 0.6 * before[137] and after[205] < 0.6 * before[205]
+
+
+def test_load_many_repairs_on_request_and_reports_per_clip(mocap_dir, hdm05):
+    folder = mocap_dir / "hdm05" / "cut_amc" / "depositFloorR"
+    paths = [folder / f"HDM_bk_depositFloorR_{take:03d}_120.amc" for take in (7, 8)]
+    as_read = load_many(paths)
+    assert repair_report(as_read) == []                      # by default, the clips as their files have them
+    np.testing.assert_array_equal(as_read[0].rotations, hdm05["HDM_bk_depositFloorR_007_120"].rotations)
+    repaired = load_many(paths, repair_glitches=True)
+    assert repair_report(repaired) == ["HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"]
+    assert find_glitches(repaired[0]) == []
+    np.testing.assert_array_equal(repaired[1].rotations, as_read[1].rotations)   # a clean take is untouched
+    assert [m.labels for m in repaired] == [m.labels for m in as_read]
+    # build_tensor finds nothing left to repair and still names what was repaired
+    tensor = build_tensor(repaired + load_many([folder / "HDM_bd_depositFloorR_001_120.amc",
+                                                folder / "HDM_bd_depositFloorR_002_120.amc"]), align=None,
+                          n_frames=30)
+    assert tensor.reference["repairs"] == {"HDM_bk_depositFloorR_007_120": repaired[0].metadata["glitches_repaired"]}
 
 
 def _classes(mocap_dir, *classes):

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MocapFormatError, MotionTensorError
+from ..glitches import repair_glitches as repaired
 from ..skeleton import Motion, Skeleton
 from .asf_amc import find_skeleton, read_amc, read_asf
 from .bvh import read_bvh, save_bvh
@@ -260,7 +261,8 @@ def clip_paths(paths_or_directory: str | os.PathLike | Iterable[str | os.PathLik
 def load_many(paths_or_directory: str | os.PathLike | Iterable[str | os.PathLike], *,
               asf: str | os.PathLike | None = None, skeleton: Skeleton | None = None,
               on_error: Callable[[Path, MotionTensorError], None] | None = None,
-              progress: Callable[[int, int], None] | None = None) -> list[Motion]:
+              progress: Callable[[int, int], None] | None = None,
+              repair_glitches: bool = False) -> list[Motion]:
     """Read a set of clips and label them together.
 
     Parameters
@@ -284,6 +286,12 @@ def load_many(paths_or_directory: str | os.PathLike | Iterable[str | os.PathLike
         first bad file raises.
     progress : callable, optional
         ``progress(done, total)`` after each file, read or not.
+    repair_glitches : bool
+        Take each clip's capture glitches out (:func:`motion_tensor.repair_glitches`, what
+        ``build_tensor`` does by default); a repaired clip's ``metadata["glitches_repaired"]``
+        lists them, as a partly read file's ``metadata["warnings"]`` says what was not read,
+        and :func:`motion_tensor.glitches.repair_report` puts them in words, per clip.  Off, the
+        clips are as their files have them.
 
     Returns
     -------
@@ -315,6 +323,8 @@ def load_many(paths_or_directory: str | os.PathLike | Iterable[str | os.PathLike
             on_error(path, error)
         if progress is not None:
             progress(done, len(paths))
+    if repair_glitches:
+        motions = [repaired(m) for m in motions]
     for motion, labels in zip(motions, clip_labels(m.name for m in motions)):
         motion.labels = {**labels, **motion.labels}
     return motions
