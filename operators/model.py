@@ -83,6 +83,28 @@ def _fill(settings):
     return 'impute' if settings.repetitions == 'impute' else None
 
 
+def build_changes(tensor) -> tuple[str, list[str]]:
+    """What building changed in the clips: a clause for Build's report ("3 capture glitches repaired in
+    3 clips, 2 joints aligned (rhumerus, rwrist) in 3 clips") and the core's line per clip
+    (:func:`motion_tensor.tensor.build_report`) for the Info log; ``("", [])`` when nothing changed."""
+    from ..motion_tensor.tensor import build_report
+    repairs = tensor.reference.get("repairs", {})
+    twists = tensor.reference.get("aligned_twists", {})
+    glitches = sum(len(found) for found in repairs.values())
+    joints = list(dict.fromkeys(joint for turns in twists.values() for joint, _ in turns))
+    parts = []
+    if glitches:
+        parts.append(f"{_counted(glitches, 'capture glitch', 'es')} repaired in {_counted(len(repairs), 'clip')}")
+    if joints:
+        parts.append(f"{_counted(len(joints), 'joint')} aligned ({', '.join(joints)}) in "
+                     f"{_counted(len(twists), 'clip')}")
+    return ", ".join(parts), build_report(tensor)
+
+
+def _counted(count: int, noun: str, plural: str = "s") -> str:
+    return f"{count} {noun}{plural if count != 1 else ''}"
+
+
 def _show(operator, context, model) -> tuple:
     """Fill the panels from ``model``, key its motion on the target and (if asked) take its timing."""
     from . import bridge
@@ -163,6 +185,9 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
             for warning in (partial_read_warning(clips), sparse):
                 if warning:
                     self.report({'WARNING'}, warning)
+            changed, lines = build_changes(tensor)
+            for line in lines:  # one per clip, in the Info log: the summary below counts them
+                self.report({'INFO'}, line)
             imputed = int((~tensor.observed).sum())
             retargeted = tensor.reference.get("retargeted", {})
             self.report({'INFO'}, f"Built a {settings.tensor_shape} model from {len(clips)} clips"
@@ -172,7 +197,8 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
                                      if retargeted else "")
                                   + f" in {time.perf_counter() - started:.2f} s; E_total {settings.e_total:.3f} deg"
                                   + f"; warped on {tensor.reference['preparation']['features']} features"
-                                  f"; {action.name!r} on {target.name}")
+                                  + (f"; {changed} (listed in the Info log)" if changed else "")
+                                  + f"; {action.name!r} on {target.name}")
         return change.result
 
 

@@ -166,3 +166,30 @@ def test_export_adds_the_extension_and_reports_the_target(clean_scene, mocap_dir
     assert (tmp_path / "take.bvh").read_text().startswith("HIERARCHY")
     assert f"to {tmp_path / 'take.bvh'}" in capsys.readouterr().out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["take.bvh"]
+
+
+def test_build_reports_the_capture_glitches_it_repaired(scene, capsys):
+    """Issue 21 §2, §5: HDM_bk_depositFloorR_007 turns its right thigh round at frame 138 and back at 206."""
+    assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
+    printed = capsys.readouterr().out
+    assert "HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired" in printed
+    built = next(line for line in printed.splitlines() if "Built a " in line)
+    assert "; 1 capture glitch repaired in 1 clip (listed in the Info log); " in built
+    assert "aligned" not in printed  # these actors' joints agree
+
+
+def test_build_reports_the_joints_it_aligned(registered, mocap_dir, capsys):
+    """Issue 21 §3, §5: bd's left wrist sits ~150° about the forearm from dg's in hopBothLegs1hops."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    import_clips(mocap_dir, {"hopBothLegs1hops": ["HDM_bd_hopBothLegs1hops_001_120.amc",
+                                                  "HDM_bd_hopBothLegs1hops_002_120.amc",
+                                                  "HDM_dg_hopBothLegs1hops_022_120.amc",
+                                                  "HDM_dg_hopBothLegs1hops_023_120.amc"]})
+    assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
+    printed = capsys.readouterr().out
+    aligned = [line for line in printed.splitlines() if "about the bone" in line]
+    assert len(aligned) == 1 and aligned[0].startswith("Info: HDM_bd_hopBothLegs1hops_*: lwrist turned ~")
+    assert aligned[0].endswith("° about the bone against the other clips; aligned")
+    built = next(line for line in printed.splitlines() if "Built a " in line)
+    assert "; 1 joint aligned (lwrist) in 2 clips (listed in the Info log); " in built
+    assert "repaired" not in printed
