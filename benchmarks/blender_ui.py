@@ -13,6 +13,9 @@ Targets:
   the slider: its share of a slider change (curve, F-curve rewrite, panel
   summary) <= 1 ms; the leave-one-out errors it sums, computed once per
   model, are timed too.
+* issue 21 §5: the synthesis' quality line (motion_quality of the keyed motion, the clips' figures
+  cached per model) follows the slider: its share of a slider change <= 1 ms; the clips' figures,
+  computed once per model, are timed too.
 * issue 14: with Live on and a retarget target (Rigify's human metarig), the
   rewrite of the target's Action for a 64-frame synthesis (retarget, foot
   fix with the model's blended contacts, keys) in <= 15 ms.
@@ -58,6 +61,7 @@ HOSVD_TARGET_S = 0.015
 HOSVD_SHAPE = (64, 119, 5, 2, 3)
 RETARGET_TARGET_S = 0.015
 ESTIMATE_TARGET_S = 0.001
+QUALITY_TARGET_S = 0.001
 RETARGET_FRAMES = 64
 
 
@@ -215,12 +219,28 @@ def bench_slider(package, n_frames: int) -> float:
         show_estimate(*args)
         estimate_times.append(time.perf_counter() - start)
 
+    show_quality = synthesis.show_quality
+    quality_times, quality_cpu = [], []
+
+    def timed_quality(*args):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        show_quality(*args)
+        quality_times.append(time.perf_counter() - start)
+        quality_cpu.append(time.process_time() - start_cpu)
+
     synthesis._show_estimated_error = timed_estimate
+    synthesis.show_quality = timed_quality
     try:
         median, worst, cpu = median_time(move_slider, 100)  # the warm-up truncates and caches the model
     finally:
         synthesis._show_estimated_error = show_estimate
+        synthesis.show_quality = show_quality
     estimate = float(np.median(estimate_times[1:]))
+    quality, quality_cpu = float(np.median(quality_times[1:])), float(np.median(quality_cpu[1:]))
+    synthesis._clips_quality.clear()
+    start = time.perf_counter()
+    synthesis.clips_quality(scene)
+    clips_quality = time.perf_counter() - start
     assert target.animation_data.action == live_action, "the slider replaced the Action instead of rewriting it"
     model = store.working_model(scene)
     store._leave_one_out.clear()
@@ -264,7 +284,12 @@ def bench_slider(package, n_frames: int) -> float:
     print(f"  of it the estimated error (curve, F-curve rewrite, summary): median {1000 * estimate:.2f} ms, "
           f"{100 * estimate / median:.0f} % of the change (target <= {1000 * ESTIMATE_TARGET_S:.0f} ms, {verdict}); the model's leave-one-out errors, once: "
           f"{1000 * leave_one_out:.0f} ms")
-    return median, estimate
+    verdict = "ok" if quality <= QUALITY_TARGET_S else "SLOW"
+    print(f"  of it the quality line (motion_quality of the target, stored): median {1000 * quality:.2f} ms, "
+          f"CPU {1000 * quality_cpu:.2f} ms, {100 * quality / median:.0f} % of the change (target <= {1000 * QUALITY_TARGET_S:.0f} ms, {verdict}); "
+          f"the clips' figures ({int(store.scene_model(scene).tensor.observed.sum())} cells), once: "
+          f"{1000 * clips_quality:.0f} ms")
+    return median, max(estimate, quality)
 
 
 def main() -> int:
@@ -284,7 +309,7 @@ def main() -> int:
     finally:
         package.unregister()
     met = build <= BUILD_TARGET_S and max(sliders) <= SLIDER_TARGET_S and after_slider <= HOSVD_TARGET_S \
-        and live_retarget <= RETARGET_TARGET_S and max(estimates) <= ESTIMATE_TARGET_S
+        and live_retarget <= RETARGET_TARGET_S and max(estimates) <= min(ESTIMATE_TARGET_S, QUALITY_TARGET_S)
     return 0 if met else 1
 
 

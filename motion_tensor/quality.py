@@ -31,6 +31,7 @@ max pop 3.1 deg/frame, p99 pop 2.2, jerk 41 m/s^3, lowest toe 0.012 m, ...
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -164,32 +165,60 @@ def motion_quality(motion: Motion, floor: "float | Floor" = 0.0) -> MotionQualit
     """
     skel = motion.skeleton
     fps = motion.fps
-    toes = _toe_points(motion)
-    sites = _end_site_joints(skel, [point for side in toes for point in side])
+    rig = _rig(motion)
+    toes, sites = rig.toes, rig.sites
     points = motion.positions(end_sites=sites)
     joints = points[:, :skel.n_joints]
 
     max_pop = p99_pop = None
-    rotating = skel.rotating_joints()
-    if motion.n_frames > 1 and len(rotating):
-        q = motion.rotations[:, rotating]
+    if motion.n_frames > 1 and len(rig.rotating):
+        q = motion.rotations[:, rig.rotating]
         per_frame = quat_angle(q[1:], q[:-1], degrees=True).max(axis=1)
         max_pop, p99_pop = float(per_frame.max()), float(np.percentile(per_frame, 99))
     mean_jerk = None
     if motion.n_frames > 3:
         mean_jerk = float(np.linalg.norm(np.diff(joints, n=3, axis=0), axis=-1).mean() * fps ** 3)
     toe_fields = _toe_measures(motion, points, toes, sites, floor) if toes else (None,) * 4
-    return MotionQuality(max_pop, p99_pop, mean_jerk, *toe_fields, *_hinge_measures(motion),
+    return MotionQuality(max_pop, p99_pop, mean_jerk, *toe_fields, *_hinge_measures(motion, rig),
                          _bone_length_error(motion, joints))
+
+
+@dataclass(frozen=True)
+class _Rig:
+    """What :func:`motion_quality` measures with on a skeleton, whatever the motion."""
+
+    toes: list[list[BodyPoint]]
+    sites: list[int]
+    rotating: np.ndarray
+    hinge_axes: dict[int, np.ndarray]
+    flexion_signs: dict[int, float]
+
+
+#: Per skeleton, its :class:`_Rig`: a synthesis measured on every slider move finds the toes and
+#: hinges of its skeleton once (Skeletons compare by identity and are not changed once made).
+_RIGS: "weakref.WeakKeyDictionary[Skeleton, _Rig]" = weakref.WeakKeyDictionary()
+
+
+def _rig(motion: Motion) -> _Rig:
+    skel = motion.skeleton
+    if skel in _RIGS:
+        return _RIGS[skel]
+    landmarks = find_landmarks(motion)
+    toes = _toe_points(skel, landmarks)
+    axes = _hinge_axes(skel)
+    rig = _Rig(toes, _end_site_joints(skel, [point for side in toes for point in side]),
+               skel.rotating_joints(), axes, _flexion_signs(skel, axes))
+    if not landmarks.pose_dependent:   # else left and right were told apart on this motion's pose
+        _RIGS[skel] = rig
+    return rig
 
 
 # ------------------------------------------------------------------------------ toes
 
-def _toe_points(motion: Motion) -> list[list[BodyPoint]]:
+def _toe_points(skel: Skeleton, landmarks) -> list[list[BodyPoint]]:
     """Per foot found, its toe points: the toe landmark and, when that is a joint, the
     joints below it (the toes of rigs that have them) and their end sites."""
-    skel = motion.skeleton
-    found = find_landmarks(motion).points
+    found = landmarks.points
     feet = []
     for side in _SIDES:
         point = found.get(f"{side}_toe")
@@ -346,9 +375,8 @@ def _flexion_signs(skel: Skeleton, axes: dict[int, np.ndarray]) -> dict[int, flo
     return signs
 
 
-def _hinge_measures(motion: Motion) -> tuple[float | None, float | None]:
-    skel = motion.skeleton
-    axes = _hinge_axes(skel)
+def _hinge_measures(motion: Motion, rig: _Rig) -> tuple[float | None, float | None]:
+    axes = rig.hinge_axes
     if not axes or motion.n_frames == 0:
         return None, None
     joints = np.array(sorted(axes))
@@ -358,7 +386,7 @@ def _hinge_measures(motion: Motion) -> tuple[float | None, float | None]:
     # q = swing * twist about the axis: |swing_w| = sqrt(w^2 + along^2).
     swing_cos = np.sqrt(np.clip(q[..., 0] ** 2 + along ** 2, 0.0, 1.0))
     off_axis = float(np.degrees(2.0 * np.arccos(swing_cos)).max())
-    signs = _flexion_signs(skel, axes)
+    signs = rig.flexion_signs
     if not signs:
         return off_axis, None
     columns = [int(np.flatnonzero(joints == j)[0]) for j in signs]

@@ -223,6 +223,28 @@ class MotionTensorSceneProperties(bpy.types.PropertyGroup):
                                                "degrees")
     reliability_note: StringProperty(name="Estimated Error Note",
                                      description="Why the target synthesis has no estimated error")
+    # what the animator sees: motion_quality of the target synthesis as keyed, and the roughest of the
+    # model's clips as the target would show them, written with every synthesis (NaN: "n/a" on this rig)
+    quality_frames: IntProperty(name="Quality Frames", min=0,
+                                description="Frames of the measured target synthesis (0: none yet)")
+    quality_max_pop: FloatProperty(name="Max Pop", precision=1,
+                                   description="Largest turn of a joint between two frames, degrees per frame")
+    quality_p99_pop: FloatProperty(name="P99 Pop", precision=1,
+                                   description="99th percentile over frames of the largest turn of a joint "
+                                               "to the next frame, degrees per frame")
+    quality_jerk: FloatProperty(name="Jerk", precision=0,
+                                description="Mean |third time derivative| of the joint positions, m/s³")
+    quality_toe_speed: FloatProperty(name="Toe Speed Near the Floor", precision=2,
+                                     description="Mean horizontal speed of the lowest toe point while it is "
+                                                 "less than 3 cm above the floor, m/s")
+    quality_lowest_toe: FloatProperty(name="Lowest Toe", precision=3,
+                                      description="Lowest height of a toe point above the floor, m")
+    clips_max_pop: FloatProperty(name="Clips' Max Pop", precision=1,
+                                 description="Largest max pop of the model's clips, degrees per frame")
+    clips_p99_pop: FloatProperty(name="Clips' P99 Pop", precision=1,
+                                 description="Largest p99 pop of the model's clips, degrees per frame")
+    clips_jerk: FloatProperty(name="Clips' Jerk", precision=0,
+                              description="Largest mean jerk of the model's clips, m/s³")
 
     # analysis of a clip (operators/analysis.py)
     analysis: CollectionProperty(type=MotionTensorProjection, name="Projection")

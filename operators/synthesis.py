@@ -10,8 +10,10 @@ speed), with its estimated error per keyed frame (leave-one-out,
 Editor) and its mean and maximum in the scene state (for the Synthesis panel).  With Live on, the update callbacks of
 :mod:`.state` call :func:`synthesis_settings_changed` on every slider or rank
 change, which rewrites the target's live Action in place, the estimated
-error's F-curve included.  The core and :mod:`.bridge` are imported inside the functions that
-need them, so registering the extension stays cheap.
+error's F-curve included.  Every synthesis also measures what the animator sees in the motion as
+keyed (:func:`show_quality`: max pop, toe speed near the floor, lowest toe, against the model's
+roughest clip) for the Synthesis panel's quality line.  The core and :mod:`.bridge` are imported
+inside the functions that need them, so registering the extension stays cheap.
 """
 
 from __future__ import annotations
@@ -156,6 +158,7 @@ def synthesize_to(scene, target, action=None, name: str | None = None):
         action = bridge.write_action(target, motion, action=action, name=name or weights_name(weights))
     action[bridge.WEIGHTS_PROPERTY] = json.dumps({m: {str(k): v for k, v in e.items()} for m, e in weights.items()})
     _show_estimated_error(scene, model, weights, target, action, motion)
+    show_quality(scene, motion)
     return action, motion
 
 
@@ -220,6 +223,106 @@ def _show_estimated_error(scene, model, weights: dict, target, action, motion) -
             channels.fcurves.remove(stale)
         return
     key_estimated_error(scene, target, action, curve)
+
+
+# --- what the animator sees: the target's quality against its clips' ---------------------------
+
+#: (model hash, scene rate, Blend Timing) -> the roughest of the model's clips (max pop, p99 pop, jerk).
+_clips_quality: dict[tuple, tuple] = {}
+#: A blend is rougher than its clips when it turns a joint faster than this times the fastest clip
+#: (issue 21's bound for blends) ...
+POP_MARGIN = 1.2
+#: ... its 99th-percentile pop is above the roughest clip's, or its jerk above this times the
+#: roughest clip's (the bound for smooth warping).
+JERK_MARGIN = 2.0
+
+
+def _figure(value) -> float:
+    """A quality figure as the scene stores it: NaN for a measure the rig does not have ("n/a")."""
+    return float("nan") if value is None else float(value)
+
+
+def clips_quality(scene) -> tuple[float, float, float]:
+    """The roughest of the scene model's clips as the target would show each (its cell at full rank,
+    one-hot weights, the scene's rate and Blend Timing): largest max pop, p99 pop and mean jerk.
+
+    Computed once per model, rate and Blend Timing (a cell per synthesis is ~1 ms); a clip shown on
+    the target has exactly the figures it contributes here."""
+    from ..motion_tensor.quality import motion_quality
+    from . import bridge
+    key = (scene.motion_tensor.model_hash, bridge.scene_rate(scene), scene.motion_tensor.blend_timing)
+    if key not in _clips_quality:
+        model = scene_model(scene)
+        tensor = model.tensor
+        qualities = []
+        for index in zip(*np.nonzero(tensor.observed)):   # imputed cells are no clip
+            labels = tensor.cell_labels(index)
+            weights = {mode: {label: float(label == labels[mode]) for label in tensor.labels[mode]}
+                       for mode in tensor.natural_modes}
+            qualities.append(motion_quality(synthesis_at_scene_rate(scene, model, weights)))
+        _clips_quality.clear()   # a scene shows one model at one rate: keep only its figures
+        _clips_quality[key] = tuple(
+            max((_figure(getattr(q, name)) for q in qualities), default=float("nan"))
+            for name in ("max_pop", "p99_pop", "mean_jerk"))
+    return _clips_quality[key]
+
+
+def show_quality(scene, motion) -> None:
+    """:func:`motion_tensor.motion_quality` of ``motion`` as keyed on the target, and the roughest clip's
+    figures (:func:`clips_quality`), stored for the Synthesis panel (:func:`rougher_than_clips`)."""
+    from ..motion_tensor.quality import motion_quality
+    quality = motion_quality(motion)
+    settings = scene.motion_tensor
+    settings.quality_frames = motion.n_frames
+    settings.quality_max_pop, settings.quality_p99_pop = _figure(quality.max_pop), _figure(quality.p99_pop)
+    settings.quality_jerk = _figure(quality.mean_jerk)
+    settings.quality_toe_speed = _figure(quality.toe_speed_low)
+    settings.quality_lowest_toe = _figure(quality.min_toe_height)
+    settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = clips_quality(scene)
+
+
+def scene_length(scene, metres: float, per: str = "") -> str:
+    """A length (``per=""``), speed (``"/s"``) or jerk (``"/s³"``) of the core's metres as the scene
+    shows lengths: cm and m/s in a metric scene at scale 1, else in Blender's display of the scene's
+    unit system (Blender units where it has none); "n/a" for NaN."""
+    if np.isnan(metres):
+        return "n/a"
+    units = scene.unit_settings
+    if units.system == 'METRIC' and units.scale_length == 1.0:
+        return f"{100 * metres:.1f} cm" if not per else f"{metres:.{2 if per == '/s' else 0}f} m{per}"
+    if units.system == 'NONE':
+        return f"{metres:.3g} BU{per}"
+    return bpy.utils.units.to_string(units.system, 'LENGTH', metres * units.scale_length,
+                                     precision=3).strip() + per
+
+
+def quality_line(scene) -> str:
+    """The target's quality in one line: "Max pop 4.9°/frame, toe speed near floor 0.23 m/s,
+    lowest toe -0.2 cm" ('' before the first synthesis)."""
+    settings = scene.motion_tensor
+    if not settings.quality_frames:
+        return ""
+    pop = "n/a" if np.isnan(settings.quality_max_pop) else f"{settings.quality_max_pop:.1f}°/frame"
+    return (f"Max pop {pop}, toe speed near floor {scene_length(scene, settings.quality_toe_speed, '/s')}, "
+            f"lowest toe {scene_length(scene, settings.quality_lowest_toe)}")
+
+
+def rougher_than_clips(scene) -> list[str]:
+    """How the target is rougher than the model's roughest clip, in words (empty: it is not): a joint
+    turning more than :data:`POP_MARGIN` times faster than in any clip, a 99th-percentile pop above
+    every clip's, or a jerk above :data:`JERK_MARGIN` times every clip's."""
+    settings = scene.motion_tensor
+    if not settings.quality_frames:
+        return []
+    rougher = []
+    if settings.quality_max_pop > POP_MARGIN * settings.clips_max_pop:
+        rougher.append(f"max pop {settings.quality_max_pop:.1f}°/frame (clips ≤ {settings.clips_max_pop:.1f})")
+    if settings.quality_p99_pop > settings.clips_p99_pop:
+        rougher.append(f"p99 pop {settings.quality_p99_pop:.1f}°/frame (clips ≤ {settings.clips_p99_pop:.1f})")
+    if settings.quality_jerk > JERK_MARGIN * settings.clips_jerk:
+        rougher.append(f"jerk {scene_length(scene, settings.quality_jerk, '/s³')} "
+                       f"(clips ≤ {scene_length(scene, settings.clips_jerk, '/s³')})")
+    return rougher
 
 
 def show_result(context, model):

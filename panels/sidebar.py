@@ -13,7 +13,7 @@ from ..operators.rating import session_status
 from ..operators.state import RATING_ITEMS, SESSION_RATING_ITEMS
 from ..operators.analysis import outside_hull
 from ..operators.clips import clip_timing
-from ..operators.synthesis import CONFIDENCE_PROPERTY, zero_modes
+from ..operators.synthesis import CONFIDENCE_PROPERTY, quality_line, rougher_than_clips, zero_modes
 
 
 class MOTION_TENSOR_UL_clips(bpy.types.UIList):
@@ -145,6 +145,21 @@ class VIEW3D_PT_motion_tensor_synthesis(_MotionTensorPanel, bpy.types.Panel):
         layout.operator("motion_tensor.synthesize", icon='ACTION_TWEAK')
         _draw_estimated_error(layout, settings, outside_hull(sliders))
         layout.operator("motion_tensor.show_confidence", icon='GRAPH')
+        _draw_quality(layout, context.scene)
+
+
+def _draw_quality(layout, scene) -> None:
+    """The target's quality in one line, and how it is rougher than the model's clips when it is."""
+    line = quality_line(scene)
+    if not line:
+        return
+    box = layout.box().column(align=True)
+    box.label(text=line, icon='IPO_EASE_IN_OUT')
+    rougher = rougher_than_clips(scene)
+    if rougher:
+        box.label(text="Rougher than its clips:", icon='ERROR')
+        for figure in rougher:
+            box.label(text=figure)
 
 
 def _draw_estimated_error(layout, settings, extrapolated: list[str]) -> None:
