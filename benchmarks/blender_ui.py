@@ -237,7 +237,7 @@ def bench_slider(package, n_frames: int) -> float:
         synthesis.show_quality = show_quality
     estimate = float(np.median(estimate_times[1:]))
     quality, quality_cpu = float(np.median(quality_times[1:])), float(np.median(quality_cpu[1:]))
-    synthesis._clips_quality.clear()
+    settings.clips_quality_of = ""  # measured again
     start = time.perf_counter()
     synthesis.clips_quality(scene)
     clips_quality = time.perf_counter() - start

@@ -245,6 +245,9 @@ class MotionTensorSceneProperties(bpy.types.PropertyGroup):
                                  description="Largest p99 pop of the model's clips, degrees per frame")
     clips_jerk: FloatProperty(name="Clips' Jerk", precision=0,
                               description="Largest mean jerk of the model's clips, m/s³")
+    clips_quality_of: StringProperty(name="Clips' Quality Of", options={'HIDDEN'},
+                                     description="The model, scene rate and Blend Timing the clips' "
+                                                 "figures were measured for")
 
     # analysis of a clip (operators/analysis.py)
     analysis: CollectionProperty(type=MotionTensorProjection, name="Projection")

@@ -227,8 +227,6 @@ def _show_estimated_error(scene, model, weights: dict, target, action, motion) -
 
 # --- what the animator sees: the target's quality against its clips' ---------------------------
 
-#: (model hash, scene rate, Blend Timing) -> the roughest of the model's clips (max pop, p99 pop, jerk).
-_clips_quality: dict[tuple, tuple] = {}
 #: A blend is rougher than its clips when it turns a joint faster than this times the fastest clip
 #: (issue 21's bound for blends) ...
 POP_MARGIN = 1.2
@@ -246,12 +244,14 @@ def clips_quality(scene) -> tuple[float, float, float]:
     """The roughest of the scene model's clips as the target would show each (its cell at full rank,
     one-hot weights, the scene's rate and Blend Timing): largest max pop, p99 pop and mean jerk.
 
-    Computed once per model, rate and Blend Timing (a cell per synthesis is ~1 ms); a clip shown on
+    Measured once per model, rate and Blend Timing (~1-4 ms a cell) and kept in the scene with what
+    they were measured for, so that reopening the file does not measure them again; a clip shown on
     the target has exactly the figures it contributes here."""
     from ..motion_tensor.quality import motion_quality
     from . import bridge
-    key = (scene.motion_tensor.model_hash, bridge.scene_rate(scene), scene.motion_tensor.blend_timing)
-    if key not in _clips_quality:
+    settings = scene.motion_tensor
+    measured_for = f"{settings.model_hash} at {bridge.scene_rate(scene):.9g} fps, timing {settings.blend_timing}"
+    if settings.clips_quality_of != measured_for:
         model = scene_model(scene)
         tensor = model.tensor
         qualities = []
@@ -260,11 +260,11 @@ def clips_quality(scene) -> tuple[float, float, float]:
             weights = {mode: {label: float(label == labels[mode]) for label in tensor.labels[mode]}
                        for mode in tensor.natural_modes}
             qualities.append(motion_quality(synthesis_at_scene_rate(scene, model, weights)))
-        _clips_quality.clear()   # a scene shows one model at one rate: keep only its figures
-        _clips_quality[key] = tuple(
+        settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = (
             max((_figure(getattr(q, name)) for q in qualities), default=float("nan"))
             for name in ("max_pop", "p99_pop", "mean_jerk"))
-    return _clips_quality[key]
+        settings.clips_quality_of = measured_for
+    return settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk
 
 
 def show_quality(scene, motion) -> None:
@@ -278,7 +278,7 @@ def show_quality(scene, motion) -> None:
     settings.quality_jerk = _figure(quality.mean_jerk)
     settings.quality_toe_speed = _figure(quality.toe_speed_low)
     settings.quality_lowest_toe = _figure(quality.min_toe_height)
-    settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = clips_quality(scene)
+    clips_quality(scene)
 
 
 def scene_length(scene, metres: float, per: str = "") -> str:

@@ -85,3 +85,18 @@ def test_a_bvh_rig_without_toe_or_hinge_joints_says_n_a(registered, mocap_dir):
     assert np.isnan(settings.quality_toe_speed)
     line, = quality_labels()
     assert re.fullmatch(r"Max pop \d+\.\d°/frame, toe speed near floor n/a, lowest toe \d+\.\d cm", line)
+
+
+def test_the_clips_figures_are_kept_with_the_file_and_measured_again_for_another_timing(scene, ops,
+                                                                                        monkeypatch):
+    settings = scene.motion_tensor
+    kept = settings.clips_quality_of
+    assert kept.startswith(settings.model_hash)  # measured by Build, saved with the file
+    synthesized = []
+    at_scene_rate = ops.synthesis_at_scene_rate
+    monkeypatch.setattr(ops, "synthesis_at_scene_rate", lambda *args: synthesized.append(args) or at_scene_rate(*args))
+    assert bpy.ops.motion_tensor.synthesize() == {'FINISHED'}
+    assert len(synthesized) == 1 and settings.clips_quality_of == kept  # the target only: no clip again
+    settings.blend_timing = False
+    assert bpy.ops.motion_tensor.synthesize() == {'FINISHED'}
+    assert len(synthesized) == 2 + 8 and settings.clips_quality_of.endswith("timing False")
