@@ -44,7 +44,7 @@ from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
 from motion_tensor.report import run_times  # noqa: E402
 from motion_tensor.physics.contacts import find_floor  # noqa: E402
 from motion_tensor.quality import motion_quality, toe_contacts  # noqa: E402
-from motion_tensor.retarget import _up_conversion, bone_map, leg_length, retarget  # noqa: E402
+from motion_tensor.retarget import bone_map, floor_on_target, leg_length, retarget  # noqa: E402
 
 RIGS = {
     "HDM05": "hdm05/cut_amc/grabHighR/HDM_bd_grabHighR_001_120.amc",
@@ -93,7 +93,7 @@ def feet_table(data: Path, clips) -> None:
             rig = clips[rig_name].skeleton
             plain, fixed = retarget(walk, rig), retarget(walk, rig, fix_feet=True)
             ratio = fixed.metadata["leg_length_ratio"]
-            on_target = floor.moved(ratio, _up_conversion(walk.skeleton.up_axis, rig.up_axis))
+            on_target = floor_on_target(floor, walk, fixed)
             overlaps = []
             for motion in (plain, fixed):
                 contacts = toe_contacts(motion, on_target, scale=ratio)

@@ -24,7 +24,7 @@ from .physics import (
     fix_foot_skate, flight_phases, foot_contacts, foot_skate, motion_features, segment_angular_momenta,
     segment_map, whole_body_angular_momentum,
 )
-from .retarget import BoneMap, bone_map, find_bone_map, load_bone_map, retarget, save_bone_map
+from .retarget import BoneMap, bone_map, find_bone_map, floor_on_target, load_bone_map, retarget, save_bone_map
 from .root_motion import ROOT_MOTION_MODES, RootMotion, root_motion
 from .batch import BatchItem, retarget_files
 from .tensor import (
@@ -58,7 +58,7 @@ __all__ = [
     "whole_body_angular_momentum", "motion_features", "flight_phases",
     "find_landmarks", "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts",
     "Floor", "find_floor", "toe_contacts",
-    "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget",
+    "BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "retarget", "floor_on_target",
     "root_motion", "RootMotion", "ROOT_MOTION_MODES", "retarget_files", "BatchItem",
     "build_tensor", "build_report", "choose_takes", "TakeSelection", "MotionTensor", "hosvd", "MotionModel",
     "load_model", "memory_percent",

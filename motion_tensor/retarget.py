@@ -58,7 +58,7 @@ from .rotations import (
 from .root_motion import RootMotion, check_root_motion_mode, root_motion as _root_motion
 from .skeleton import Motion, Skeleton
 
-__all__ = ["BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map",
+__all__ = ["BoneMap", "find_bone_map", "bone_map", "save_bone_map", "load_bone_map", "floor_on_target",
            "retarget", "leg_length", "BONE_MAP_FORMAT"]
 
 #: The ``format`` field of a bone-map preset file.
@@ -634,10 +634,8 @@ def retarget(motion: Motion, target: Skeleton,
         from .physics.contacts import find_floor, fix_foot_skate, foot_contacts
         floor = find_floor(motion)
         moved = retarget(motion, target, pairs, source_pose=source_pose, target_pose=target_pose)
-        # The target walks on the source's floor, carried over as its positions are.
-        on_target = floor.moved(moved.metadata["leg_length_ratio"],
-                                _up_conversion(motion.skeleton.up_axis, target.up_axis))
-        return fix_foot_skate(moved, foot_contacts(motion, floor), floor=on_target)
+        return fix_foot_skate(moved, foot_contacts(motion, floor),
+                              floor=floor_on_target(floor, motion, moved))
     if source_pose is None and target_pose is None:
         return _retarget(motion, target, pairs)
     # In a rig re-based on a pose, that pose is the rest: world rotations are taken
@@ -654,6 +652,15 @@ def retarget(motion: Motion, target: Skeleton,
         return result
     world = quat_multiply(result.world_rotations(), target_rest)
     return result.copy(skeleton=target, rotations=_locals(target, world))
+
+
+def floor_on_target(floor, motion: Motion, result: Motion):
+    """The floor ``motion`` stands on (a :class:`~motion_tensor.physics.contacts.Floor`, e.g.
+    :func:`~motion_tensor.physics.contacts.find_floor`'s) where :func:`retarget` carries it onto
+    ``result``, the motion retargeted: scaled by the leg-length ratio, turned to the target's up
+    axis.  ``retarget(..., fix_feet=True)`` plants the target's feet on it."""
+    return floor.moved(result.metadata["leg_length_ratio"],
+                       _up_conversion(motion.skeleton.up_axis, result.skeleton.up_axis))
 
 
 def _locals(skeleton: Skeleton, world: np.ndarray) -> np.ndarray:

@@ -28,8 +28,8 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from . import rigify
 from .packed_model import has_model
 from .scene_change import EXTEND_SCENE_RANGE, SceneChange, fit_scene_range, output_path
-from .user_rig import armature, found_map, retargeted, rig_skeleton, store_map, stored_map, synthesis_contacts, \
-    write_keys
+from .user_rig import armature, feet_summary, found_map, metres_per_unit, retargeted, rig_skeleton, store_map, \
+    stored_map, synthesis_contacts, write_keys
 
 #: Action custom property marking the Action the live sliders rewrite on a retarget target.
 LIVE_RETARGET_PROPERTY = "motion_tensor_live_retarget"
@@ -59,7 +59,8 @@ def follow_synthesis(scene, motion) -> None:
             pairs = found.pairs
             store_map(scene, source, target, pairs, found.how)
         result, _, _ = retargeted(motion, skeleton, pairs, synthesis_contacts(scene, motion),
-                                  settings.retarget.fix_feet, measure=False)
+                                  settings.retarget.fix_feet, measure=False,
+                                  metres_per_unit=metres_per_unit(scene, target))
         shown = target.animation_data.action if target.animation_data else None
         action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
         action, _ = write_keys(bpy.context.view_layer, target, result, pairs,
@@ -175,7 +176,9 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
                 found = found_map(motion.skeleton, skeleton, target)
                 pairs, how = found.pairs, found.how
             contacts = synthesis_contacts(scene, motion, shown) if _is_synthesis(scene, source) else None
-            result, before, after = retargeted(motion, skeleton, pairs, contacts, self.fix_feet)
+            units = metres_per_unit(scene, target)
+            result, before, after = retargeted(motion, skeleton, pairs, contacts, self.fix_feet,
+                                               metres_per_unit=units)
             previous = target.animation_data.action if target.animation_data else None
             previous_slot = getattr(target.animation_data, "action_slot", None) if previous is not None else None
             name = shortened_name(f"{motion.name} -> {target.name}")
@@ -191,11 +194,14 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
                 store_map(scene, source, target, pairs, how)
             settings = scene.motion_tensor.retarget
             settings.target = target
-            settings.skate_before, settings.skate_after = before, after
+            # The panel shows what an onlooker sees (motion_quality), never the fix's own contacts.
+            feet = feet_summary(before, after, units)
+            settings.skate_before, settings.skate_after = (q.toe_speed_low or 0.0 for q in (before, after))
+            settings.feet_summary = feet
             live = "; the live sliders do not follow a generated rig: Retarget again after moving them" \
                 if rigify.is_generated_rig(target) and _is_synthesis(scene, source) else ""
             self.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
-                                  f" ({len(pairs)} bones mapped, {keyed}; foot skate {before:.3f} -> {after:.3f} m/s"
+                                  f" ({len(pairs)} bones mapped, {keyed}; {feet}"
                                   f"{live}{pushed})")
             fit_scene_range(self, scene, action)
         return change.result

@@ -148,9 +148,13 @@ class MotionTensorRetargetSettings(bpy.types.PropertyGroup):
     map_target: StringProperty(name="Map Target", options={'HIDDEN'},
                                description="Target armature the bone map was made for")
     skate_before: FloatProperty(name="Foot Skate Before", precision=3,
-                                description="Feet's mean horizontal speed in contact before the fix, m/s")
+                                description="Mean horizontal speed of the lowest toe point while it is "
+                                            "within 3 cm of the floor, before the fix, m/s (0: never)")
     skate_after: FloatProperty(name="Foot Skate After", precision=3,
-                               description="Feet's mean horizontal speed in contact after the fix, m/s")
+                               description="Mean horizontal speed of the lowest toe point while it is "
+                                           "within 3 cm of the floor, after the fix, m/s (0: never)")
+    feet_summary: StringProperty(name="Feet", description="The last retarget's toe speed near the floor "
+                                                          "and lowest toe, before -> after the fix")
 
 
 class MotionTensorSceneProperties(bpy.types.PropertyGroup):

@@ -5,8 +5,8 @@ The target becomes a Skeleton whose rest pose is its bones' heads
 (:func:`~motion_tensor.retarget.find_bone_map`, or the map in the Retarget
 panel, edited or loaded from a preset) and transfers the world-space bone
 orientations (:func:`~motion_tensor.retarget.retarget`); the feet are then held
-where they land (:func:`~motion_tensor.physics.contacts.fix_foot_skate`) with
-the source's contacts: a clip's own, or for the synthesis target the model's
+where they land on the source's floor carried onto the rig
+(:func:`~motion_tensor.physics.contacts.fix_foot_skate`) with the source's contacts: a clip's own, or for the synthesis target the model's
 cells weighted by the sliders, not the skating output's (its own contacts only
 where a mode's weights sum to 0 and no share can be taken).  Only mapped bones
 (and the root) are keyed, so the rig's other bones (face, twist, props) keep
@@ -172,19 +172,77 @@ def synthesis_contacts(scene, motion, action=None):
 
 
 def retargeted(motion, target_skeleton, pairs: dict, contacts=None, fix_feet: bool = True,
-               measure: bool = True):
-    """``(motion on the target, foot skate before, after)``: the fix uses ``contacts`` (the source's,
-    default its own); without ``measure`` (the live path) the foot skate is not measured (None)."""
-    from ..motion_tensor.physics.contacts import fix_foot_skate, foot_contacts, foot_skate
-    from ..motion_tensor.retarget import retarget
-    result = retarget(motion, target_skeleton, pairs)
-    if contacts is None and (fix_feet or measure):
-        contacts = foot_contacts(motion)
-    before = foot_skate(result, contacts) if measure else None
-    if not fix_feet:
-        return result, before, before
-    result = fix_foot_skate(result, contacts)
-    return result, before, foot_skate(result, contacts) if measure else None
+               measure: bool = True, metres_per_unit: float = 1.0):
+    """``(motion on the target, quality before the fix, after)``.
+
+    The target walks on the source's floor (:func:`~motion_tensor.physics.contacts.find_floor`,
+    carried onto the rig); the fix holds the feet with ``contacts`` (the source's, default found on
+    it on that floor) besides the target's own.  The qualities are
+    :func:`~motion_tensor.quality.motion_quality`'s against that floor, measured on the motion alone
+    (never the fix's contacts), in metres; None without ``measure`` (the live path).  The fix and
+    the measures work in metres: a rig in other units (``metres_per_unit``) is scaled for them.
+    """
+    from ..motion_tensor.physics.contacts import find_floor, fix_foot_skate, foot_contacts
+    from ..motion_tensor.quality import motion_quality
+    from ..motion_tensor.retarget import floor_on_target, retarget
+    in_metres = _in_metres(target_skeleton, metres_per_unit)
+    result = retarget(motion, in_metres, pairs)
+    floor = find_floor(motion)
+    on_target = floor_on_target(floor, motion, result)
+    before = motion_quality(result, on_target) if measure else None
+    after = before
+    if fix_feet:
+        result = fix_foot_skate(result, foot_contacts(motion, floor) if contacts is None else contacts,
+                                floor=on_target)
+        after = motion_quality(result, on_target) if measure else None
+    if in_metres is not target_skeleton:
+        result = result.copy(skeleton=target_skeleton, root_translation=result.root_translation / metres_per_unit)
+    return result, before, after
+
+
+def _in_metres(skeleton, metres_per_unit: float):
+    """``skeleton`` with its lengths in metres (itself when they are)."""
+    if abs(metres_per_unit - 1.0) < 1e-9:
+        return skeleton
+    from ..motion_tensor.skeleton import Skeleton
+    return Skeleton(skeleton.names, skeleton.parents, skeleton.offsets * metres_per_unit, skeleton.channels,
+                    {j: np.asarray(v) * metres_per_unit for j, v in skeleton.end_sites.items()},
+                    skeleton.up_axis, metadata=dict(skeleton.metadata))
+
+
+def metres_per_unit(scene, obj) -> float:
+    """Metres per unit of ``obj``'s armature space: its object scale times the scene's unit scale."""
+    scale = float(np.mean(np.abs(np.array(obj.matrix_world.to_scale()))))
+    return scale * (scene.unit_settings.scale_length if scene.unit_settings.system != 'NONE' else 1.0)
+
+
+#: Units a report names, by metres per unit: (length unit, unit for heights, metres per height unit).
+_UNITS = ((1.0, "m", "cm", 0.01), (0.01, "cm", "cm", 0.01), (0.001, "mm", "mm", 0.001),
+          (0.3048, "ft", "in", 0.0254), (0.0254, "in", "in", 0.0254))
+
+
+def feet_summary(before, after, metres_per_unit: float = 1.0) -> str:
+    """'toe speed near the floor 0.41 -> 0.18 m/s, lowest toe -3.8 -> 0.0 cm' (``before`` and ``after``
+    are qualities in metres) in the rig's units, metres only when the rig is in metres; where the toes
+    never come within 3 cm of the floor it says so instead of a speed."""
+    from ..motion_tensor.quality import NEAR_FLOOR
+    unit, height_unit, height_metres = next(
+        ((u, h, m) for k, u, h, m in _UNITS if abs(metres_per_unit / k - 1.0) < 1e-6),
+        ("units", "units", metres_per_unit))
+    speed_metres = metres_per_unit if unit == "units" else next(k for k, u, *_ in _UNITS if u == unit)
+
+    def speed(quality):
+        if quality.toe_speed_low is None:
+            return f"none (toes never within {NEAR_FLOOR / height_metres:.3g} {height_unit} of the floor)"
+        return f"{quality.toe_speed_low / speed_metres:.2f} {unit}/s"
+
+    def height(quality):
+        return "n/a" if quality.min_toe_height is None else f"{quality.min_toe_height / height_metres:.1f}"
+
+    if before.min_toe_height is None and after.min_toe_height is None:
+        return "no toes found to measure the feet"
+    return (f"toe speed near the floor {speed(before)} -> {speed(after)}, lowest toe {height(before)} -> "
+            f"{height(after)} {height_unit}")
 
 
 def write_keys(view_layer, target, result, pairs: dict, name: str, action=None, progress=None):

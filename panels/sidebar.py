@@ -301,8 +301,8 @@ class VIEW3D_PT_motion_tensor_retarget(_MotionTensorPanel, bpy.types.Panel):
             layout.label(text=f"{len(settings.bone_map) - unmapped} mapped, {unmapped} unmapped")
             layout.template_list("MOTION_TENSOR_UL_bone_map", "", settings, "bone_map", settings,
                                  "active_pair_index", rows=6)
-        if settings.skate_before or settings.skate_after:
-            layout.label(text=f"Foot skate: {settings.skate_before:.3f} -> {settings.skate_after:.3f} m/s")
+        if settings.feet_summary:
+            layout.label(text=settings.feet_summary[:1].upper() + settings.feet_summary[1:])
         row = layout.row()
         row.enabled = settings.target is not None
         row.operator("motion_tensor.retarget", icon='ARMATURE_DATA').fix_feet = settings.fix_feet

@@ -451,7 +451,7 @@ def test_retargeted_walks_and_hops_with_fix_feet_keep_the_sources_contacts(mocap
     # scaled by the rig), never the fix's own.
     from motion_tensor.physics.contacts import find_floor
     from motion_tensor.quality import motion_quality, toe_contacts
-    from motion_tensor.retarget import _up_conversion
+    from motion_tensor.retarget import floor_on_target
     walk = load(mocap_dir / "cmu_asfamc" / "02" / f"{clip}.amc")
     floor = find_floor(walk)
     source, source_contacts = motion_quality(walk, floor), toe_contacts(walk, floor)
@@ -464,7 +464,7 @@ def test_retargeted_walks_and_hops_with_fix_feet_keep_the_sources_contacts(mocap
         rig = load(mocap_dir / path).skeleton
         plain, fixed = retarget(walk, rig), retarget(walk, rig, fix_feet=True)
         ratio = fixed.metadata["leg_length_ratio"]
-        on_target = floor.moved(ratio, _up_conversion(walk.skeleton.up_axis, rig.up_axis))
+        on_target = floor_on_target(floor, walk, fixed)
         contacts = toe_contacts(fixed, on_target, scale=ratio)
         overlap = (contacts & source_contacts).sum() / (contacts | source_contacts).sum()
         assert overlap >= 0.8, name
