@@ -310,10 +310,10 @@ def toe_contacts(motion: Motion, floor: "float | Floor" = 0.0, *, scale: float =
     floor = floor if isinstance(floor, Floor) else Floor.level(floor, up)
     found = find_landmarks(motion).points
     contacts = np.zeros((motion.n_frames, 2), dtype=bool)
-    toes = _toe_points(motion)
+    rig = _rig(motion)
+    toes, sites = rig.toes, rig.sites
     if not toes or motion.n_frames < 2:
         return contacts
-    sites = _end_site_joints(skel, [point for side in toes for point in side])
     positions = motion.positions(end_sites=sites)
     sides = [s for s, side in enumerate(_SIDES) if f"{side}_toe" in found]
     for side, points in zip(sides, toes):
