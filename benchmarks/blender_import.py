@@ -142,7 +142,7 @@ def interleaved_best(runs: dict, repeats: int) -> dict:
 
 #: The import's phases and the function whose cumulative profile time each is; F-curve
 #: writing is write_action's time without its key values.
-PHASES = (("parse", "formats/bvh.py", "read_bvh"),
+PHASES = (("parse", "formats/bvh/read.py", "read_bvh"),
           ("armature", "operators/bridge.py", "create_armature"),
           ("key values", "operators/bridge.py", "_curve_values"),
           ("F-curves", "operators/bridge.py", "write_action"))

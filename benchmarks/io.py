@@ -116,7 +116,8 @@ def bvh_read_breakdown(clips: list[mt.Motion], repeats: int) -> None:
     split words, beside it), the Euler-to-quaternion conversion of the parsed
     values alone, and scipy's conversion of the same angles.
     """
-    from motion_tensor.formats.bvh import _channels_to_motion, _export_channels, _Hierarchy
+    from motion_tensor.formats.bvh.read import _channels_to_motion, _Hierarchy
+    from motion_tensor.formats.bvh.write import _export_channels
     motion = long_motion([m for m in clips if m.labels.get("dataset") == "HDM05"], 3000)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "long.bvh"

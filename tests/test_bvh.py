@@ -301,9 +301,9 @@ def test_units_inferred_from_rest_height(tmp_path, units, scale):
 
 
 def test_at_most_one_unit_gives_a_human_size():
-    from motion_tensor.formats import bvh
-    low, high = bvh._PLAUSIBLE_HEIGHT_M
-    closest = min(a / b for a in bvh.UNIT_SCALES.values() for b in bvh.UNIT_SCALES.values() if a > b)
+    from motion_tensor.formats import units
+    low, high = units.PLAUSIBLE_HEIGHT_M
+    closest = min(a / b for a in units.UNIT_SCALES.values() for b in units.UNIT_SCALES.values() if a > b)
     assert high / low < closest
 
 
