@@ -37,8 +37,9 @@ sys.path.insert(0, str(REPO_ROOT))
 
 import motion_tensor as mt  # noqa: E402  (the repository root is put on the path first)
 from motion_tensor.formats import clip_paths  # noqa: E402
-from motion_tensor.formats.asf_amc import (  # noqa: E402
-    _frames_scan, _frames_uniform, _Layout, _read_header, _read_lines)
+from motion_tensor.formats.asf_amc.amc import (  # noqa: E402
+    _frames_scan, _frames_uniform, _Layout, _read_header)
+from motion_tensor.formats.asf_amc.text import read_lines  # noqa: E402
 from motion_tensor.report import median_times  # noqa: E402
 from motion_tensor.rotations import euler_to_quat, make_continuous, to_scipy  # noqa: E402
 
@@ -51,7 +52,7 @@ def amc_frame_parsers(paths: list[Path], skeletons: dict) -> tuple:
     """Callables parsing the frames of every AMC file with the vectorised parse and with the scan."""
     prepared = []
     for path in paths:
-        lines = _read_lines(path, "AMC")
+        lines = read_lines(path, "AMC")
         while not lines[-1]:
             lines.pop()
         _, first = _read_header(lines, path)

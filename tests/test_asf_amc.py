@@ -13,9 +13,9 @@ from scipy.spatial.transform import Rotation
 
 from motion_tensor import MocapFormatError, MocapFormatWarning, Skeleton
 from motion_tensor.errors import MissingSkeletonError
-from motion_tensor.formats.asf_amc import (
-    _frames_scan, _frames_uniform, _Layout, _read_header, _read_lines, find_skeleton, read_amc,
-    read_asf)
+from motion_tensor.formats.asf_amc import find_skeleton, read_amc, read_asf
+from motion_tensor.formats.asf_amc.amc import _frames_scan, _frames_uniform, _Layout, _read_header
+from motion_tensor.formats.asf_amc.text import read_lines
 
 INCH = 0.0254
 
@@ -264,7 +264,7 @@ def test_real_pairs_cover_every_asf_skeleton(mocap_dir):
 def test_uniform_parse_equals_scan_and_reordered_frames_read_the_same(hdm_clip, tmp_path):
     asf, amc = hdm_clip
     skeleton = read_asf(asf)
-    lines = _read_lines(amc, "AMC")
+    lines = read_lines(amc, "AMC")
     while not lines[-1]:
         lines.pop()
     _, first = _read_header(lines, amc)
