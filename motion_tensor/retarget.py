@@ -52,8 +52,8 @@ from .errors import MotionTensorError
 from .files import atomic_write
 from .physics.landmarks import LANDMARK_NAMES, Landmarks, find_landmarks, side_and_part
 from .rotations import (
-    IDENTITY, matrix_to_quat, quat_apply, quat_conjugate, quat_multiply, quat_normalize,
-    quat_to_matrix,
+    IDENTITY, matrix_to_quat, nearest_rotation, quat_apply, quat_conjugate, quat_multiply,
+    quat_to_matrix, swing_between,
 )
 from .root_motion import RootMotion, check_root_motion_mode, root_motion as _root_motion
 from .skeleton import Motion, Skeleton
@@ -433,41 +433,17 @@ def _body_frame(rest: np.ndarray, marks: Mapping[str, int], what: str) -> np.nda
     return np.stack([left, up, np.cross(left, up)], axis=1)
 
 
-def _swing(a: np.ndarray, b: np.ndarray, fallback_axis: np.ndarray) -> np.ndarray:
-    """Shortest rotations taking unit vectors ``a`` onto unit vectors ``b`` (``(..., 3)``);
-    opposite vectors turn half a turn about ``fallback_axis`` made perpendicular to ``a``."""
-    a, b = np.broadcast_arrays(a, b)
-    q = np.concatenate([1.0 + np.sum(a * b, axis=-1, keepdims=True), np.cross(a, b)], axis=-1)
-    opposite = q[..., 0] < 1e-9
-    if np.any(opposite):
-        axis = fallback_axis - np.sum(fallback_axis * a, axis=-1, keepdims=True) * a
-        tiny = np.linalg.norm(axis, axis=-1) < 1e-6
-        axis = np.where(tiny[..., None], np.cross(a, np.roll(a, 1, axis=-1) + [0.0, 0.0, 1e-3]),
-                        axis)
-        half_turn = np.concatenate([np.zeros(axis.shape[:-1] + (1,)), axis], axis=-1)
-        q = np.where(opposite[..., None], half_turn, q)
-    return quat_normalize(q)
-
-
 def _fit_rotation(target_dirs: np.ndarray, source_dirs: np.ndarray, prior: np.ndarray,
                   prior_weight: float) -> np.ndarray:
     """Rotations ``(F, 4)`` best taking ``target_dirs (K, 3)`` onto ``source_dirs (F, K, 3)``,
     pulled towards ``prior (F, 4)`` where the directions leave the rotation open (Kabsch)."""
-    return _nearest_rotation(_fit_matrix(target_dirs, source_dirs, prior, prior_weight))
+    return matrix_to_quat(nearest_rotation(_fit_matrix(target_dirs, source_dirs, prior, prior_weight)))
 
 
 def _fit_matrix(target_dirs: np.ndarray, source_dirs: np.ndarray, prior: np.ndarray,
                 prior_weight: float) -> np.ndarray:
     """The ``(F, 3, 3)`` matrices whose nearest rotations :func:`_fit_rotation` gives."""
     return np.einsum("fki,kj->fij", source_dirs, target_dirs) + prior_weight * quat_to_matrix(prior)
-
-
-def _nearest_rotation(h: np.ndarray) -> np.ndarray:
-    """W-first quaternions ``(..., 4)`` of the rotations nearest to the matrices ``h (..., 3, 3)``."""
-    u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(u @ vt))
-    u[..., :, 2] *= d[..., None]
-    return matrix_to_quat(u @ vt)
 
 
 @dataclass(frozen=True, eq=False)
@@ -540,7 +516,7 @@ def _make_plan(source: Skeleton, target: Skeleton, pairs: Mapping[str, str]) -> 
             rest[row] = inherited
         elif len(aims) == 1:
             rest[row] = quat_multiply(
-                _swing(quat_apply(body_q, dirs[0]), src_dirs[0], body[:, 0]), body_q)
+                swing_between(quat_apply(body_q, dirs[0]), src_dirs[0], body[:, 0]), body_q)
             single.append(row)
             single_aims.append(aims[0])
             single_dirs.append(dirs[0])
@@ -698,7 +674,7 @@ def _retarget(motion: Motion, target: Skeleton, pairs: Mapping[str, str]) -> Mot
         own = prior[:, plan.single]
         turned = quat_apply(own, plan.single_dirs)
         lateral = quat_apply(own, np.array([1.0, 0.0, 0.0]))
-        mapped[:, plan.single] = quat_multiply(_swing(turned, aims, lateral), own)
+        mapped[:, plan.single] = quat_multiply(swing_between(turned, aims, lateral), own)
     if plan.multi:  # one SVD call for all of them
         fits = []
         for row, aim_pairs, dirs in plan.multi:
@@ -706,7 +682,7 @@ def _retarget(motion: Motion, target: Skeleton, pairs: Mapping[str, str]) -> Mot
             aims /= np.maximum(np.linalg.norm(aims, axis=-1, keepdims=True), 1e-12)
             fits.append(_fit_matrix(dirs, aims, prior[:, row], _PRIOR_WEIGHT * len(aim_pairs)))
         rows = [row for row, _, _ in plan.multi]
-        mapped[:, rows] = _nearest_rotation(np.stack(fits, axis=1))
+        mapped[:, rows] = matrix_to_quat(nearest_rotation(np.stack(fits, axis=1)))
     world = np.concatenate([mapped, np.broadcast_to(IDENTITY, (n_frames, 1, 4))], axis=1)
     world = world[:, plan.owner]  # unmapped joints turn with their mapped chain (row -1: none)
     local = _locals(target, world)

@@ -28,6 +28,7 @@ __all__ = [
     "quat_log", "quat_exp", "quat_slerp", "quat_mean", "align_signs",
     "make_continuous", "quat_angle", "euler_to_quat", "quat_to_euler",
     "quat_to_spinor", "spinor_to_quat", "axis_angle_quat", "swing_twist", "twist_angle",
+    "swing_between", "nearest_rotation",
 ]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -216,6 +217,43 @@ def swing_twist(q: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     twist = axis_angle_quat(np.broadcast_to(axis, np.shape(q)[:-1] + (3,)), twist_angle(q, axis))
     return quat_multiply(q, quat_conjugate(twist)), twist
+
+
+def swing_between(a: np.ndarray, b: np.ndarray, fallback_axis: np.ndarray | None = None) -> np.ndarray:
+    """The shortest rotations (w-first quaternions ``(..., 4)``) taking the directions of ``a`` onto
+    those of ``b`` (``(..., 3)``, any length), broadcasting; a zero vector gives the identity.
+
+    Opposite directions have no shortest rotation: they turn half a turn about ``fallback_axis``
+    made perpendicular to ``a`` (default, and where it is parallel to ``a``: some axis
+    perpendicular to ``a``).
+    """
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), np.finfo(float).tiny)
+    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), np.finfo(float).tiny)
+    q = np.concatenate([1.0 + np.sum(a * b, axis=-1, keepdims=True), np.cross(a, b)], axis=-1)
+    opposite = q[..., 0] < 1e-9
+    if np.any(opposite):
+        # Any vector not parallel to a: a's components rotated, nudged off the diagonal (1, 1, 1).
+        other = np.roll(a, 1, axis=-1) + [0.0, 0.0, 1e-3]
+        axis = np.cross(a, other) if fallback_axis is None else \
+            fallback_axis - np.sum(fallback_axis * a, axis=-1, keepdims=True) * a
+        tiny = np.linalg.norm(axis, axis=-1) < 1e-6
+        axis = np.where(tiny[..., None], np.cross(a, other), axis)
+        half_turn = np.concatenate([np.zeros(axis.shape[:-1] + (1,)), axis], axis=-1)
+        q = np.where(opposite[..., None], half_turn, q)
+    return quat_normalize(q)
+
+
+def nearest_rotation(matrices: np.ndarray) -> np.ndarray:
+    """The rotation matrices nearest (in the Frobenius norm) to ``matrices (..., 3, 3)``.
+
+    The rotation part of a matrix that also scales or shears (a stretched bone, a Kabsch fit's
+    correlation matrix): ``U Vᵀ`` of its SVD, with the determinant correction (Kabsch) so that a
+    matrix with a negative determinant (a mirrored bone) gives a rotation, never a reflection.
+    """
+    u, _, vt = np.linalg.svd(np.asarray(matrices, dtype=float))
+    u[..., :, 2] *= np.sign(np.linalg.det(u @ vt))[..., None]
+    return u @ vt
 
 
 def _levi_civita(i: int, j: int) -> float:

@@ -145,21 +145,6 @@ def _root_control(obj, bone: str) -> str:
     return top
 
 
-def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(K, 3, 3)`` shortest rotations taking unit vectors ``a`` onto ``b`` (``(K, 3)``)."""
-    v, c = np.cross(a, b), np.einsum("ki,ki->k", a, b)
-    cross = np.zeros((len(a), 3, 3))
-    cross[:, 0, 1], cross[:, 0, 2], cross[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    cross -= cross.transpose(0, 2, 1)
-    return np.eye(3) + cross + cross @ cross / np.maximum(1.0 + c, 1e-9)[:, None, None]
-
-
-def _turn_of(matrices: np.ndarray) -> np.ndarray:
-    """The rotations of ``(K, 3, 3)`` matrices that may scale (stretched bones) or shear (their children)."""
-    u, _, vt = np.linalg.svd(matrices)
-    return u @ vt
-
-
 @dataclass
 class Keys:
     """What :func:`solve` found: per keyed bone its basis rotations, the root control's locations."""
@@ -176,7 +161,7 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
     on the generated rig ``obj``."""
     from mathutils import Matrix
 
-    from ..motion_tensor.rotations import matrix_to_quat, quat_to_matrix
+    from ..motion_tensor.rotations import matrix_to_quat, nearest_rotation, quat_to_matrix, swing_between
     pose = obj.pose.bones
     keyed, left = controls(obj, motion.skeleton, set(joints) | {motion.skeleton.names[0]})
     root = motion.skeleton.names[0]
@@ -212,9 +197,9 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
             for _ in range(_MAX_PASSES):
                 pose.foreach_get("matrix", flat)
                 now = flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(float)
-                current = _turn_of(now[followers, :3, :3])
+                current = nearest_rotation(now[followers, :3, :3])  # bones may stretch or shear
                 turn = wanted[f] @ current.transpose(0, 2, 1)
-                turn[~turns] = _swing(current[~turns, :, 1], wanted[f][~turns, :, 1])
+                turn[~turns] = quat_to_matrix(swing_between(current[~turns, :, 1], wanted[f][~turns, :, 1]))
                 cosine = (np.trace(turn, axis1=1, axis2=2) - 1.0) / 2.0
                 error = np.degrees(np.arccos(np.clip(cosine.min(initial=1.0), -1.0, 1.0)))
                 miss = root_head[f] - now[index[root], :3, 3]
@@ -231,7 +216,7 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
             worst = max(worst, error)
             pose.foreach_get("matrix_basis", flat)
             local = flat.reshape(-1, 4, 4).transpose(0, 2, 1)[[index[name] for name in moved]].astype(float)
-            basis[f] = matrix_to_quat(_turn_of(local[:, :3, :3]))
+            basis[f] = matrix_to_quat(nearest_rotation(local[:, :3, :3]))
             locations[f] = local[top, :3, 3]
             if progress is not None:
                 progress((f + 1) / motion.n_frames)

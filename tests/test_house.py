@@ -120,3 +120,33 @@ def test_the_tensor_package_imports_nothing_from_analysis():
                     for module in modules
                     if module == "ext.motion_tensor.analysis" or module.startswith("ext.motion_tensor.analysis."))
     assert climbs == []
+
+
+def _calls(path: Path, name: str) -> list[int]:
+    """Lines of ``path`` that call a function or method called ``name``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    return [node.lineno for node in ast.walk(tree) if isinstance(node, ast.Call)
+            and getattr(node.func, "attr", getattr(node.func, "id", None)) == name]
+
+
+def test_the_blender_layer_leaves_rotation_geometry_to_the_core():
+    """Nearest rotations and swings are motion_tensor.rotations' (with the determinant correction a
+    hand-rolled ``u @ vt`` lacked); the operators call it instead of an SVD of their own."""
+    offenders = [f"{path.relative_to(ROOT)}:{line}" for package in ("operators", "panels")
+                 for path in sorted((ROOT / package).rglob("*.py")) for line in _calls(path, "svd")]
+    assert offenders == []
+
+
+#: Core files longer than a room should be, being split by their owners (issue 25 §5); the list
+#: only shrinks.
+LONG_CORE_FILES = {"analysis.py", "tensor/build.py", "report/__init__.py", "physics/contacts.py", "retarget.py"}
+MAX_CORE_LINES = 600
+
+
+def test_core_files_hold_one_job_each():
+    """At most 600 lines per core file (formats, ratings, ... were split by job: reader, writer, units,
+    scale, session, CSV, statistics, page)."""
+    long = sorted(f"{path.relative_to(CORE).as_posix()}: {n} lines" for path in CORE.rglob("*.py")
+                  if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_CORE_LINES
+                  and path.relative_to(CORE).as_posix() not in LONG_CORE_FILES)
+    assert long == []

@@ -5,6 +5,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from motion_tensor import rotations as rot
+from tolerances import EPS, orthonormality_tolerance
 
 
 @pytest.fixture
@@ -62,3 +63,43 @@ def test_slerp_endpoints_midpoint_and_continuity(rng):
 def test_mean_of_a_quaternion_and_its_negation_is_itself(rng):
     q = random_quats(rng, (1,))[0]
     assert np.allclose(rot.align_signs(rot.quat_mean(np.stack([q, -q, q])), q), q)
+
+
+def test_nearest_rotation_of_a_mirrored_bone_is_a_rotation(rng):
+    """A matrix with a negative determinant (a bone scaled by -1) gives the nearest *rotation*:
+    ``U Vᵀ`` alone would return a reflection (issue 25: Rigify's solver did)."""
+    turns = rot.quat_to_matrix(random_quats(rng, (20,)))
+    stretched = turns * rng.uniform(0.5, 2.0, size=(20, 1, 3))  # scaled along each bone axis
+    mirrored = stretched @ np.diag([1.0, 1.0, -1.0])
+    for matrices in (stretched, mirrored):
+        nearest = rot.nearest_rotation(matrices)
+        assert np.allclose(np.linalg.det(nearest), 1.0)
+        gram = np.swapaxes(nearest, -1, -2) @ nearest
+        assert np.abs(gram - np.eye(3)).max() <= orthonormality_tolerance(3)
+    # A rotation that only stretches along its own axes is its own nearest rotation ...
+    scaled = turns @ np.diag([0.5, 1.0, 2.0])
+    assert np.allclose(rot.nearest_rotation(scaled), turns)
+    # ... and no rotation is nearer to a mirrored one than the one nearest_rotation gives
+    others = rot.quat_to_matrix(random_quats(rng, (200,)))
+    for matrix, nearest in zip(mirrored[:3], rot.nearest_rotation(mirrored[:3])):
+        best = np.linalg.norm(nearest - matrix)
+        assert all(np.linalg.norm(other - matrix) >= best - 16 * EPS * np.linalg.norm(matrix) for other in others)
+
+
+def test_swing_between_turns_directions_the_shortest_way(rng):
+    a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    q = rot.swing_between(a, b)
+    unit = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    assert np.allclose(rot.quat_apply(q, a / np.linalg.norm(a, axis=-1, keepdims=True)), unit)
+    # the shortest way: the rotation axis is perpendicular to both, the angle the one between them
+    cosine = np.sum(a * b, -1) / np.linalg.norm(a, axis=-1) / np.linalg.norm(b, axis=-1)
+    assert np.allclose(rot.quat_angle(q, rot.IDENTITY), np.arccos(cosine))
+    assert np.allclose(np.sum(q[:, 1:] * a, -1), 0.0) and np.allclose(np.sum(q[:, 1:] * b, -1), 0.0)
+    # opposite directions turn half a turn about the fallback axis made perpendicular to a, or some axis
+    x, fallback = np.array([1.0, 0.0, 0.0]), np.array([0.3, 0.0, 1.0])
+    half = rot.swing_between(x, -2.0 * x, fallback)
+    assert np.allclose(half, [0.0, 0.0, 0.0, 1.0])
+    for direction in (x, np.ones(3) / np.sqrt(3.0)):
+        some = rot.swing_between(direction, -direction)
+        assert np.allclose(rot.quat_apply(some, direction), -direction)
+    assert np.allclose(rot.swing_between(np.zeros(3), x), rot.IDENTITY)

@@ -57,7 +57,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from ..errors import MotionTensorError
-from ..rotations import quat_apply, quat_conjugate, quat_multiply, quat_normalize
+from ..rotations import quat_apply, quat_conjugate, quat_multiply, swing_between
 from ..skeleton import Motion, Skeleton
 from .anthropometry import segment_map
 from .landmarks import find_landmarks
@@ -466,14 +466,6 @@ def _common_part(values: np.ndarray) -> np.ndarray:
     return np.where(same, smaller, 0.0)
 
 
-def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Shortest rotations taking the directions of ``a`` onto those of ``b`` (``(..., 3)``)."""
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
-    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
-    return quat_normalize(np.concatenate([1.0 + np.sum(a * b, -1, keepdims=True),
-                                          np.cross(a, b)], axis=-1))
-
-
 def _about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotations by ``angle`` (radians) about unit ``axis``."""
     return np.concatenate([np.cos(angle / 2)[..., None], np.sin(angle / 2)[..., None] * axis],
@@ -666,7 +658,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
                            flexion_now, sign)
         bend = _about(axis, angle)
         leg = quat_apply(bend, shank[side]) + thigh[side]
-        turns.append((_swing(leg, goals[side] - hips[side]), bend))
+        turns.append((swing_between(leg, goals[side] - hips[side]), bend))
 
     chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
     world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
