@@ -107,6 +107,26 @@ def prepare_clip(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     return _prepared(tensor, motion)[:2]
 
 
+def _reference_for(tensor, motion: Motion) -> tuple[Motion | None, int | None]:
+    """The clip a new clip is warped onto and the frame count it is stretched to (None: the reference's).
+
+    With styles warped onto references of their own (``tensor.reference["references"]``), the
+    reference of the clip's style's group, by its style label, else of the group whose median
+    duration is nearest the clip's (in ratio: the groups differ in typical duration); stretched
+    onto the longest group reference's frame count, as the tensor's cells were.
+    """
+    grouping = tensor.reference.get("references")
+    if not grouping:
+        return tensor.reference_motion, None
+    groups = grouping["groups"]
+    label = motion.labels.get(grouping["mode"])
+    chosen = next((g for g in groups if label in g["styles"]), None)
+    if chosen is None:
+        duration = max((motion.n_frames - 1) / motion.fps, np.finfo(float).tiny)
+        chosen = min(groups, key=lambda g: abs(np.log(duration / g["median_seconds"])))
+    return tensor.group_references.get(chosen["name"]), max(g["source_frames"] for g in groups)
+
+
 def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | None]:
     """:func:`prepare_clip`'s data and times, and the root normalisation applied (None: none)."""
     name = motion.name or "<clip>"
@@ -119,7 +139,7 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
         raise MotionTensorError(f"clip {name!r}: the model's tensor does not record how its clips "
                                 "were prepared (built before analysis existed); rebuild the model")
     if preparation["align"] == "dtw":
-        reference = tensor.reference_motion
+        reference, n_frames = _reference_for(tensor, motion)
         if reference is None or preparation["features"] is None:
             raise MotionTensorError(f"clip {name!r}: the model's tensor keeps no reference clip or "
                                     "named warping features to align new clips to; rebuild it "
@@ -131,7 +151,8 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
         # Tensors from before the group size was recorded unit-scaled the features' 3-vectors.
         warped = normalize_root(align_motions([clip], reference=reference,
                                               features=preparation["features"],
-                                              group_size=preparation.get("group_size", 3))[0])
+                                              group_size=preparation.get("group_size", 3),
+                                              n_frames=n_frames)[0])
     elif preparation["align"] is None:
         clip = warped = motion
     else:
@@ -481,7 +502,7 @@ def _sub_tensor(tensor, mode: int, keep: np.ndarray):
         observed=take(tensor.observed, mode), reference=tensor.reference,
         names=take(tensor.names, mode),
         warp_times=None if tensor.warp_times is None else take(tensor.warp_times, mode + 1),
-        reference_motion=tensor.reference_motion)
+        reference_motion=tensor.reference_motion, group_references=tensor.group_references)
 
 
 def _frame_errors(tensor, original: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -690,7 +711,8 @@ def add(model, motion: Motion, cell: Mapping, compare: bool = False):
     extended = type(tensor)(stored, natural, labels, skeletons, cell_skeleton, tensor.representation,
                             tensor.layout, fps=tensor.fps, observed=observed,
                             reference=tensor.reference, names=names, warp_times=warp_times,
-                            reference_motion=tensor.reference_motion)
+                            reference_motion=tensor.reference_motion,
+                            group_references=tensor.group_references)
 
     n_technical = len(tensor.modes) - len(natural)
     technical = [model.factors[m] for m in tensor.modes[:n_technical]]

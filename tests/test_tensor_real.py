@@ -43,8 +43,10 @@ def model(tensor):
 
 def test_real_tensor_shapes(grab, tensor):
     # "auto" for grabHighR: the right hand, warped on its unit-scaled 3-vectors (the default)
+    # one style: one reference
     assert tensor.reference["preparation"] == {"align": "dtw", "features": "grabbing",
-                                               "group_size": 3, "repair_glitches": True}
+                                               "group_size": 3, "repair_glitches": True,
+                                               "references": "one"}
     assert tensor.data.shape[1:] == (119, 5, 1, 3)
     assert tensor.labels["actor"] == ["bd", "bk", "dg", "mm", "tr"]
     assert 40 <= tensor.n_frames <= 120 and tensor.fps == 30.0

@@ -58,6 +58,7 @@ from ..retarget import find_bone_map, retarget as retarget_motion
 from .decomposition import impute_missing
 from .takes import choose_takes
 from .timing import source_times
+from ..warping.align import reference_groups
 
 __all__ = ["build_tensor", "MotionTensor", "Representation", "build_report"]
 
@@ -237,6 +238,9 @@ class MotionTensor:
     reference_motion : Motion, optional
         The filtered reference clip at its capture rate, which new clips are
         warped onto as the tensor's were (:mod:`motion_tensor.analysis`).
+    group_references : mapping of str to Motion, optional
+        With styles warped onto references of their own (``reference["references"]``), each
+        group's filtered reference clip by name, which new clips of its styles are warped onto.
 
     Attributes
     ----------
@@ -246,7 +250,8 @@ class MotionTensor:
 
     def __init__(self, data, natural_modes, labels, skeletons, cell_skeleton,
                  representation="quaternion", layout="frame_dof", fps=30.0, observed=None,
-                 reference=None, names=None, warp_times=None, reference_motion=None):
+                 reference=None, names=None, warp_times=None, reference_motion=None,
+                 group_references=None):
         if layout not in TECHNICAL_MODES:
             raise MotionTensorError(f"layout must be one of {tuple(TECHNICAL_MODES)}, got {layout!r}")
         self.data = np.asarray(data, dtype=float)
@@ -280,6 +285,7 @@ class MotionTensor:
             raise MotionTensorError(f"warp_times of shape {self.warp_times.shape} do not fit "
                                     f"{self.n_frames} frames and the grid {grid}")
         self.reference_motion = reference_motion
+        self.group_references = dict(group_references or {})
 
     @property
     def grid_shape(self) -> tuple[int, ...]:
@@ -413,17 +419,20 @@ def _named_features(features) -> bool:
                                          and all(isinstance(f, str) for f in features))
 
 
-def _paper_alignment(motions: list[Motion], reference: int, features,
-                     group_size: int | None | str) -> list[Motion]:
-    """The paper's preprocessing up to the warping (§4.2): filter, time-warp to the reference, root-normalise.
+def _paper_alignment(motions: list[Motion], reference: int, features, group_size: int | None | str,
+                     groups: list[int] | None) -> tuple[list[Motion], dict[int, int]]:
+    """The paper's preprocessing up to the warping (§4.2): filter, time-warp to the reference (each of
+    ``groups`` to its own), root-normalise; and ``{group: its reference's index}`` (None: the one group).
 
     The steps of :func:`motion_tensor.preprocess.preprocess` in its order,
     run on the whole set so the reference is filtered once.
     """
-    from ..warping.align import align_motions
+    from ..warping.align import align_motions, group_references
     filtered = [orientation_filter(m) for m in motions]
-    return [normalize_root(m) for m in align_motions(filtered, reference=reference, features=features,
-                                                     group_size=group_size)]
+    references = {None: reference} if groups is None else group_references(filtered, groups, reference)
+    return [normalize_root(m) for m in align_motions(filtered, reference=references if groups else reference,
+                                                     features=features, group_size=group_size,
+                                                     groups=groups)], references
 
 
 def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "style", "repetition"),
@@ -434,7 +443,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
                  impute_ranks: Sequence[int | None] | None = None, *,
                  skeleton: Skeleton | None = None, retarget: bool = True,
                  group_size: int | None | str = 3, takes: str = "common",
-                 repair_glitches: bool = True) -> MotionTensor:
+                 repair_glitches: bool = True, references: str = "auto") -> MotionTensor:
     """Stack labelled motions into a :class:`MotionTensor`.
 
     Parameters
@@ -509,6 +518,15 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         (clip name: source root joint) and ``reference["bone_maps"]`` gives the
         map's summary per source rig.  False refuses clips on another layout than the
         first clip's.
+    references : {"auto", "one", "per_style"}
+        With ``align="dtw"``: styles whose median durations differ by more than
+        :data:`~motion_tensor.warping.align.DURATION_RATIO` (different motion classes: a hop and
+        a jog) are each warped onto a reference of their own (``"auto"``; the given ``reference``
+        keeps its style's group, the others take their take nearest the group's median duration)
+        and stretched evenly onto the longest group reference's frame count, so that no style
+        loses samples; ``warp_times`` keeps each cell's own timing.  ``"per_style"`` gives every
+        style its own reference, ``"one"`` warps all onto ``reference``.  Recorded in
+        ``reference["preparation"]["references"]``, the groups in ``reference["references"]``.
     repair_glitches : bool
         Take capture glitches out of each clip first, at its own rate
         (:func:`motion_tensor.repair_glitches`); ``reference["repairs"]`` lists
@@ -596,8 +614,10 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
 
     if isinstance(features, str) and features == "auto":
         features = feature_preset_for(motions)
+    groups = reference_groups(motions, "style", references) \
+        if align == "dtw" and ("style" in modes or references == "per_style") else None
     if align == "dtw":
-        aligned = _paper_alignment(motions, reference_index, features, group_size)
+        aligned, group_refs = _paper_alignment(motions, reference_index, features, group_size, groups)
     elif align is None:
         aligned = motions
     elif callable(align):
@@ -661,17 +681,31 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     if align == "dtw":   # how the warping weighed the features, for clips aligned later
         reference_info["preparation"]["group_size"] = warped[reference_index].metadata[
             "warping_group_size"]
+        reference_info["preparation"]["references"] = "one" if groups is None else references
     warp_times = np.zeros((frames,) + grid)
     warp_times[(slice(None),) + cell_axes] = np.stack(
         [source_times(m, a, frames) for m, a in zip(motions, warped)], axis=-1)
-    if fill == "impute" and not observed.all():   # an imputed cell takes the reference's timing
-        warp_times[(slice(None),) + tuple(np.nonzero(~observed))] = warp_times[
-            (slice(None),) + cell_of[reference_index]][:, None]
+    if fill == "impute" and not observed.all():   # an imputed cell takes its group reference's timing
+        group_of_style = {m.labels["style"]: g for m, g in zip(motions, groups)} if groups else {}
+        for cell in zip(*np.nonzero(~observed)):
+            group = group_of_style.get(dict(zip(modes, (labels[m][k] for m, k in zip(modes, cell)))).get("style"))
+            source = cell_of[reference_index if group is None else group_refs[group]]
+            warp_times[(slice(None),) + tuple(cell)] = warp_times[(slice(None),) + source]
     reference_motion = orientation_filter(ref) if align == "dtw" else None
+    group_references = {}
+    if groups is not None:
+        group_references = {motions[i].name: orientation_filter(motions[i]) for i in group_refs.values()}
+        reference_info["references"] = {"mode": "style", "groups": [
+            {"styles": sorted({m.labels["style"] for m, g in zip(motions, groups) if g == group}, key=_label_key),
+             "name": motions[index].name, "labels": dict(motions[index].labels),
+             "source_frames": motions[index].n_frames, "source_fps": motions[index].fps,
+             "median_seconds": float(np.median([(m.n_frames - 1) / m.fps
+                                               for m, g in zip(motions, groups) if g == group]))}
+            for group, index in sorted(group_refs.items())]}
     return MotionTensor(data, modes, labels, skeletons, cell_skeleton, representation, layout,
                         fps=aligned[reference_index].fps, observed=observed,
                         reference=reference_info, names=names, warp_times=warp_times,
-                        reference_motion=reference_motion)
+                        reference_motion=reference_motion, group_references=group_references)
 
 
 def _clip_group(name: str) -> str:
@@ -685,9 +719,19 @@ def build_report(tensor: MotionTensor) -> list[str]:
     """What building the tensor changed in its clips, one line per clip (or group of takes).
 
     ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``;
-    ``"HDM_bd_hopBothLegs1hops_*: lwrist turned ~160° about the bone against the other clips; aligned"``.
+    ``"HDM_bd_hopBothLegs1hops_*: lwrist turned ~160° about the bone against the other clips; aligned"``;
+    styles of different durations on references of their own: ``"hopBothLegs1hops (0.75 s), throwBasketball
+    (3.21 s): styles more than 1.5x apart in duration, each warped onto a reference of its own
+    (HDM_bd_hopBothLegs1hops_001_120, HDM_bk_throwBasketball_005_120)"``.
     """
     lines = []
+    groups = tensor.reference.get("references", {}).get("groups", [])
+    if groups:
+        from ..warping.align import DURATION_RATIO
+        lines.append(", ".join(f"{'+'.join(map(str, g['styles']))} ({g['median_seconds']:.2f} s)" for g in groups)
+                     + (f": styles more than {DURATION_RATIO:g}x apart in duration"
+                        if tensor.reference["preparation"].get("references") == "auto" else ": styles")
+                     + f", each warped onto a reference of its own ({', '.join(g['name'] for g in groups)})")
     for name, glitches in tensor.reference.get("repairs", {}).items():
         lines.append(f"{name}: " + "; ".join(
             f"{g['joint']} {g['kind']}, frames {g['start']}–{g['stop']}" for g in glitches) + ", repaired")

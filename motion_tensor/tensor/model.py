@@ -337,6 +337,10 @@ class MotionModel:
         if tensor.reference_motion is not None:
             arrays["reference_rotations"] = tensor.reference_motion.rotations
             arrays["reference_root_translation"] = tensor.reference_motion.root_translation
+        for k, group in enumerate(tensor.reference.get("references", {}).get("groups", [])):
+            arrays[f"group_reference_{k}_rotations"] = tensor.group_references[group["name"]].rotations
+            arrays[f"group_reference_{k}_root_translation"] = \
+                tensor.group_references[group["name"]].root_translation
         arrays.update({f"factor_{k}": f for k, f in enumerate(factors)})
         metadata = {
             "format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION,
@@ -450,12 +454,16 @@ def _model_from_parts(metadata: dict, arrays: dict) -> MotionModel:
     reference_motion = None
     if "reference_rotations" in arrays:   # files written before analysis have neither
         reference_motion = _reference_motion(metadata, skeletons, arrays)
+    group_references = {   # styles warped onto references of their own (files before them have none)
+        group["name"]: _reference_motion(metadata, skeletons, arrays, group, f"group_reference_{k}_")
+        for k, group in enumerate(metadata["reference"].get("references", {}).get("groups", []))}
     tensor = MotionTensor(
         arrays["data"], natural, metadata["labels"], skeletons, arrays["cell_skeleton"],
         metadata["representation"], metadata["layout"], fps=metadata["fps"],
         observed=arrays["observed"], reference=metadata["reference"],
         names=np.array(metadata["names"], dtype=object).reshape(grid),
-        warp_times=arrays.get("warp_times"), reference_motion=reference_motion)
+        warp_times=arrays.get("warp_times"), reference_motion=reference_motion,
+        group_references=group_references)
     modes = tuple(metadata["modes"])
     if modes != tensor.modes:
         raise ValueError(f"modes {modes} disagree with the layout's {tensor.modes}")
@@ -496,15 +504,17 @@ def _skeleton_before_version_3(description: dict, k: int, arrays: dict) -> Skele
         axis_rotations=arrays[f"skeleton_{k}_axis_rotations"], metadata=description["metadata"])
 
 
-def _reference_motion(metadata: dict, skeletons: list[Skeleton], arrays: dict) -> Motion:
-    """The filtered reference clip a model file stores, on its cell's skeleton."""
-    reference = metadata["reference"]
+def _reference_motion(metadata: dict, skeletons: list[Skeleton], arrays: dict,
+                      reference: dict | None = None, prefix: str = "reference_") -> Motion:
+    """The filtered reference clip a model file stores (``reference``: a group's, under ``prefix``),
+    on its cell's skeleton."""
+    reference = metadata["reference"] if reference is None else reference
     natural = metadata["natural_modes"]
     index = tuple(metadata["labels"][m].index(reference["labels"][m]) for m in natural)
     skeleton = skeletons[int(arrays["cell_skeleton"][index])]
     motion = Motion(skeleton, fps=reference["source_fps"], name=reference["name"],
-                    root_translation=arrays["reference_root_translation"],
-                    rotations=arrays["reference_rotations"], labels=dict(reference["labels"]))
+                    root_translation=arrays[f"{prefix}root_translation"],
+                    rotations=arrays[f"{prefix}rotations"], labels=dict(reference["labels"]))
     # Stored unit already: normalising again moves last bits, and a loaded model would save other bytes.
-    motion.rotations = arrays["reference_rotations"]
+    motion.rotations = arrays[f"{prefix}rotations"]
     return motion

@@ -25,9 +25,10 @@ array([0.   , 0.996, 1.996, 3.   ])
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 
 import numpy as np
+from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d
 
 from ..errors import MotionTensorError
@@ -35,7 +36,8 @@ from ..rotations import make_continuous, quat_normalize, quat_slerp
 from ..skeleton import Motion
 from .dtw import multiscale_dtw_path
 
-__all__ = ["warp_to_reference", "align_motions", "time_map", "TIME_MAP_SMOOTHING"]
+__all__ = ["warp_to_reference", "align_motions", "time_map", "TIME_MAP_SMOOTHING", "DURATION_RATIO",
+           "REFERENCES", "duration_groups", "reference_groups", "group_references"]
 
 
 def _check_path(path, n_motion: int, n_reference: int, name: str) -> np.ndarray:
@@ -152,7 +154,11 @@ def warp_to_reference(motion: Motion, path, n_frames: int, fps: float | None = N
     """
     path = _check_path(path, motion.n_frames, int(n_frames), motion.name)
     rate = motion.fps if fps is None else float(fps)
-    times = time_map(path, motion.n_frames, int(n_frames), rate)
+    return _sampled_along(motion, time_map(path, motion.n_frames, int(n_frames), rate), rate, path)
+
+
+def _sampled_along(motion: Motion, times: np.ndarray, rate: float, path: np.ndarray) -> Motion:
+    """The motion at fractional frames ``times`` (slerp and lerp between neighbours), at ``rate``."""
     last = motion.n_frames - 1
     k = np.minimum(np.floor(times).astype(np.int64), max(last - 1, 0))
     following = np.minimum(k + 1, last)
@@ -232,30 +238,145 @@ def _blocks(features: np.ndarray, size: int, name: str, unit: bool) -> np.ndarra
     return blocks.reshape(features.shape)
 
 
-def align_motions(motions: Sequence[Motion], reference: "int | Motion" = 0,
+#: Styles (or other groups of clips) whose typical durations differ by more than this factor are
+#: different motion classes and are not warped onto each other (:func:`duration_groups`): a DTW path
+#: between a jog and a hop pairs unrelated poses, and a hop's 22 frames at 30 Hz cannot hold four
+#: jog steps (they glide at 2-5 m/s).  The median takes of the shared HDM05 classes (120 Hz):
+#: grabHighR 2.10 s and depositFloorR 2.67 s (1.27x), one class of reaching motions that the paper
+#: aligns on one reference, stay together; hopBothLegs1hops 0.78 s against jogLeftCircle4StepsRstart
+#: 2.02 s (2.59x) or throwBasketball 3.01 s (3.86x), and squat1Reps 1.61 s against lieDownFloor
+#: 5.59 s (3.47x), are split.  Single takes spread far more (grabHighR 1.42-3.83 s), so the medians
+#: decide, not the takes.
+DURATION_RATIO = 1.5
+
+
+def duration_groups(durations: Mapping[Hashable, Sequence[float]],
+                    ratio: float = DURATION_RATIO) -> list[list]:
+    """Labels whose median durations lie within ``ratio`` of each other, shortest first.
+
+    Sorted by median duration, each group takes the next label while its median is at most
+    ``ratio`` times the group's shortest (so no two labels in a group are further apart than
+    ``ratio``); the next label starts a new group.
+
+    >>> duration_groups({"hop": [0.7, 0.8], "jog": [2.0], "grab": [2.1], "deposit": [2.7]})
+    [['hop'], ['jog', 'grab', 'deposit']]
+    """
+    if not ratio >= 1.0:
+        raise MotionTensorError(f"duration_groups: ratio must be at least 1, got {ratio}")
+    medians = {label: float(np.median(values)) for label, values in durations.items()}
+    groups: list[list] = []
+    shortest = 0.0
+    for label in sorted(medians, key=lambda k: medians[k]):
+        if groups and medians[label] <= ratio * shortest:
+            groups[-1].append(label)
+        else:
+            groups.append([label])
+            shortest = medians[label]
+    return groups
+
+
+def _duration(motion: Motion) -> float:
+    return (motion.n_frames - 1) / motion.fps
+
+
+#: What :func:`reference_groups` (and ``build_tensor(references=...)``) accept.
+REFERENCES = ("auto", "one", "per_style")
+
+
+def reference_groups(motions: Sequence[Motion], mode: str = "style", references: str = "auto",
+                     ratio: float = DURATION_RATIO) -> "list[int] | None":
+    """Per motion, the index of the group :func:`align_motions` warps onto a reference of its own,
+    by the motion's ``labels[mode]``; None: one reference for all.
+
+    ``"auto"``: the labels' :func:`duration_groups` (one group, hence None, when all medians lie
+    within ``ratio``); ``"per_style"``: each label its own group (shortest median first);
+    ``"one"``: None.  ``"auto"``
+    without a ``mode`` label on every clip is None too.
+    """
+    if references not in REFERENCES:
+        raise MotionTensorError(f"references must be one of {REFERENCES}, got {references!r}")
+    unlabelled = [m.name or f"motion {k}" for k, m in enumerate(motions) if mode not in m.labels]
+    if references == "one" or (references == "auto" and unlabelled):
+        return None
+    if unlabelled:
+        raise MotionTensorError(f"references={references!r} groups clips by their {mode!r} label, which "
+                                f"{', '.join(unlabelled)} lack")
+    durations: dict = {}
+    for motion in motions:
+        durations.setdefault(motion.labels[mode], []).append(_duration(motion))
+    grouped = duration_groups(durations, ratio) if references == "auto" else \
+        [[label] for label in sorted(durations, key=lambda k: np.median(durations[k]))]
+    if len(grouped) == 1:
+        return None
+    group_of = {label: k for k, group in enumerate(grouped) for label in group}
+    return [group_of[m.labels[mode]] for m in motions]
+
+
+def group_references(motions: Sequence[Motion], groups: Sequence[Hashable],
+                     reference: "int | Mapping" = 0) -> dict:
+    """Each group's reference: ``{group: index into motions}``.
+
+    ``reference`` (an index) is its own group's; a mapping gives some groups theirs.  Any other
+    group takes its clip nearest the group's median duration (in ratio; the first of equals), the
+    take most typical of its class.
+    """
+    motions, groups = list(motions), list(groups)
+    if len(groups) != len(motions):
+        raise MotionTensorError(f"align_motions: {len(groups)} groups for {len(motions)} motions")
+    chosen = dict(reference) if isinstance(reference, Mapping) else {groups[int(reference)]: int(reference)}
+    for group in dict.fromkeys(groups):
+        if group in chosen:
+            continue
+        members = [k for k, g in enumerate(groups) if g == group]
+        durations = np.array([_duration(motions[k]) for k in members])
+        median = np.median(durations)
+        chosen[group] = members[int(np.argmin(np.abs(np.log(durations / median))))]
+    return chosen
+
+
+def _stretched(times: np.ndarray, n_frames: int) -> np.ndarray:
+    """A time map over ``len(times)`` frames spread evenly over ``n_frames``, smoothly (a monotone
+    cubic keeps it strictly increasing and its rate continuous, where straight pieces would kink it)."""
+    if len(times) == n_frames:
+        return times
+    if len(times) == 1:
+        return np.full(n_frames, times[0])
+    stretched = PchipInterpolator(np.linspace(0.0, 1.0, len(times)), times)(np.linspace(0.0, 1.0, n_frames))
+    stretched[[0, -1]] = times[[0, -1]]
+    return stretched
+
+
+def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping" = 0,
                   features: "str | Sequence[str] | Callable | Sequence[np.ndarray]" = "auto",
                   group_size: "int | None | str" = 3, levels: int = 6,
-                  coarsest_hz: float = 4.0) -> list[Motion]:
-    """Time-warp a set of motions onto a reference (paper §3.2).
+                  coarsest_hz: float = 4.0, groups: "Sequence[Hashable] | None" = None,
+                  n_frames: int | None = None) -> list[Motion]:
+    """Time-warp a set of motions onto a reference (paper §3.2), or each group onto its own.
 
-    Each motion's features are aligned to the reference's features by
+    Each motion's features are aligned to its reference's features by
     :func:`~motion_tensor.warping.multiscale_dtw_path` and the motion is
     warped with :func:`warp_to_reference`, so all results have the
-    reference's frame count and rate.
+    reference's frame count and rate.  With ``groups``, each group is warped
+    onto a reference of its own (:func:`group_references`) and then stretched
+    evenly onto the longest group reference's frame count, so that no group
+    loses samples and all results share one frame count (their time maps
+    keep each clip's own timing).
 
     Parameters
     ----------
     motions : sequence of Motion
         At the reference's frame rate (resample first otherwise).
-    reference : int or Motion
-        Index into ``motions`` or a separate clip.
+    reference : int, Motion or mapping
+        Index into ``motions`` or a separate clip; with ``groups``, an index
+        is its own group's reference and a mapping ``{group: index or Motion}``
+        gives groups theirs (the others take :func:`group_references`'s).
     features : str, list of str, callable or list of arrays
         ``"auto"`` (the preset the paper chooses for the clips' motion class,
         :func:`motion_tensor.physics.features.feature_preset_for`), a feature
         spec of :func:`motion_tensor.physics.motion_features` (``"full"``,
         ``"walking"``, ``["com_acc", "L:left_foot"]``, ...), a function
         ``motion -> (F, d)`` array, or one precomputed array per motion (the
-        reference's appended last when ``reference`` is a Motion).
+        separate references' appended last, in order, when references are Motions).
     group_size : int, None or "auto"
         Scale each frame's consecutive blocks of this many feature columns to
         unit length before the cosine cost, so that every feature weighs the
@@ -273,32 +394,63 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion" = 0,
         compares both on every same-class pair of the HDM05 clips).
     levels, coarsest_hz
         Passed to :func:`~motion_tensor.warping.multiscale_dtw_path`.
+    groups : sequence of hashable, optional
+        One key per motion (e.g. :func:`reference_groups`); None: one reference for all.
+    n_frames : int, optional
+        The frame count the warped clips are stretched onto; default the longest
+        reference's among the groups (a model's, to warp a new clip as its cells were).
 
     Returns
     -------
     list of Motion
         The warped motions, in input order; ``metadata["warping_path"]`` and
-        ``metadata["warping_cost"]`` record each alignment (the reference
-        itself maps onto itself), ``metadata["warping_features"]`` the
+        ``metadata["warping_cost"]`` record each alignment onto its reference
+        (the reference itself maps onto itself), ``metadata["warping_times"]``
+        the source frame at each result frame, ``metadata["warping_reference"]``
+        the reference's name and ``metadata["warping_reference_frames"]`` its
+        frame count, ``metadata["warping_features"]`` the
         feature spec (``"auto"`` resolved; None for callables and arrays) and
         ``metadata["warping_group_size"]`` the group size (``"auto"``
         resolved; None: raw vectors).
     """
     motions = list(motions)
-    if isinstance(reference, Motion):
-        clips = motions + [reference]
-        ref_index = len(motions)
+    if groups is None:
+        if isinstance(reference, Mapping):
+            raise MotionTensorError("align_motions: references per group need groups")
+        groups = [None] * len(motions)
+        reference = {None: reference}
     else:
-        if not (-len(motions) <= int(reference) < len(motions)):
-            raise MotionTensorError(f"align_motions: reference index {reference} is out of range "
+        groups = list(groups)
+    if not isinstance(reference, Mapping):
+        if isinstance(reference, Motion):
+            if len(set(groups)) > 1:
+                raise MotionTensorError("align_motions: a separate reference clip with several groups "
+                                        "must say its group ({group: clip})")
+            reference = {groups[0] if groups else None: reference}
+        else:
+            if not (-len(motions) <= int(reference) < len(motions)):
+                raise MotionTensorError(f"align_motions: reference index {reference} is out of range "
+                                        f"for {len(motions)} motions")
+            reference = {groups[int(reference)]: int(reference) % len(motions)}
+    clips = list(motions)
+    ref_index = {}
+    for group, chosen in reference.items():
+        if isinstance(chosen, Motion):
+            ref_index[group] = len(clips)
+            clips.append(chosen)
+        elif not (-len(motions) <= int(chosen) < len(motions)):
+            raise MotionTensorError(f"align_motions: reference index {chosen} is out of range "
                                     f"for {len(motions)} motions")
-        clips = motions
-        ref_index = int(reference) % len(motions)
-    ref = clips[ref_index]
+        else:
+            ref_index[group] = int(chosen) % len(motions)
+    ref_index.update({g: i for g, i in group_references(motions, groups, ref_index).items()
+                      if g not in ref_index})
+    refs = {group: clips[index] for group, index in ref_index.items()}
+    rate = next(iter(refs.values())).fps
     for clip in clips:
-        if abs(clip.fps - ref.fps) > 1e-9 * ref.fps:
+        if abs(clip.fps - rate) > 1e-9 * rate:
             raise MotionTensorError(f"align_motions: {clip.name!r} runs at {clip.fps} fps, the "
-                                    f"reference {ref.name!r} at {ref.fps}; resample first")
+                                    f"reference {next(iter(refs.values())).name!r} at {rate}; resample first")
     if isinstance(features, str) and features == "auto":
         features = _physics().feature_preset_for(clips)
     arrays = _feature_arrays(clips, features)
@@ -308,13 +460,21 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion" = 0,
         arrays = [_blocks(a, int(group_size), c.name, unit=True) for a, c in zip(arrays, clips)]
     elif _is_spec(features):   # the 3-vectors of physics features: still ones are rounding
         arrays = [_blocks(a, 3, c.name, unit=False) for a, c in zip(arrays, clips)]
+    if n_frames is None:
+        n_frames = max(refs[g].n_frames for g in set(groups)) if motions else 0
+    elif int(n_frames) < 1:
+        raise MotionTensorError(f"align_motions: n_frames must be at least 1, got {n_frames}")
     aligned = []
-    for index, motion in enumerate(motions):
-        path, cost = multiscale_dtw_path(arrays[index], arrays[ref_index], fps=ref.fps,
+    for index, (motion, group) in enumerate(zip(motions, groups)):
+        ref = refs[group]
+        path, cost = multiscale_dtw_path(arrays[index], arrays[ref_index[group]], fps=rate,
                                          levels=levels, coarsest_hz=coarsest_hz)
-        warped = warp_to_reference(motion, path, ref.n_frames, fps=ref.fps)
-        warped.metadata["warping_cost"] = cost
-        warped.metadata["warping_features"] = features if _is_spec(features) else None
-        warped.metadata["warping_group_size"] = group_size
+        path = _check_path(path, motion.n_frames, ref.n_frames, motion.name)
+        times = _stretched(time_map(path, motion.n_frames, ref.n_frames, rate), int(n_frames))
+        warped = _sampled_along(motion, times, rate, path)
+        warped.metadata.update(warping_cost=cost, warping_reference=ref.name,
+                               warping_reference_frames=ref.n_frames,
+                               warping_features=features if _is_spec(features) else None,
+                               warping_group_size=group_size)
         aligned.append(warped)
     return aligned
