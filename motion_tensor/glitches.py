@@ -53,6 +53,7 @@ import numpy as np
 from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_exp,
                         quat_log, quat_multiply, quat_normalize, quat_slerp, swing_twist,
                         twist_angle)
+from .joint_dofs import dof_violation, hinge_angle, subtree
 from .skeleton import Motion, Skeleton
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -69,6 +70,11 @@ MAX_STEP = 150.0
 MAX_SPREAD = 4
 #: Degrees from which an offset is a flip rather than a jump.
 FLIP_SIZE = 120.0
+#: Degrees a repair may move a 1-DOF joint off its axis (bones' rest offsets are not exactly
+#: collinear: HDM05's forearm points 0.3° off the upper arm's axis).
+DOF_TOLERANCE = 0.5
+#: Degrees a repaired hinge may go beyond the range the rest of its clip shows.
+RANGE_MARGIN = 10.0
 #: Child bones within this angle of each other share one bone axis (degrees).
 _BONE_AGREEMENT = 15.0
 
@@ -338,6 +344,21 @@ def _corrected_track(track: np.ndarray, span: _Span) -> np.ndarray:
     return corrected[frames]
 
 
+def _outside_range(skeleton: Skeleton, joint: int, inside: np.ndarray, outside: np.ndarray,
+                   as_was: np.ndarray) -> bool:
+    """Whether a 1-DOF joint's rotations ``inside`` a glitch leave the range of its angle that the
+    rest of the clip (``outside``) shows by more than :data:`RANGE_MARGIN` beyond what they did
+    before the repair (``as_was``): a knee or an elbow bent the wrong way."""
+    if not len(inside) or not len(outside):
+        return False
+    angles = [hinge_angle(skeleton, joint, q) for q in (inside, outside, as_was)]
+    low, high = angles[1].min(), angles[1].max()
+
+    def excess(a):
+        return float(np.maximum(low - a, a - high).max(initial=0.0))
+    return excess(angles[0]) > excess(angles[2]) + RANGE_MARGIN
+
+
 def _max_step(track: np.ndarray, lo: int, hi: int) -> float:
     """The largest step of ``track`` between frames ``lo`` and ``hi`` (inclusive, clipped)."""
     lo, hi = max(lo, 0), min(hi, len(track) - 1)
@@ -353,6 +374,7 @@ class _Repair:
         self.motion = motion
         self.skeleton = motion.skeleton
         self._axes = None
+        self._point_bound = None
         self.limit = step_limit(motion.fps)
 
     @property
@@ -379,7 +401,7 @@ class _Repair:
         return float(np.linalg.norm(np.diff(points, axis=0), axis=-1).max())
 
     def compensate(self, q: np.ndarray, joint: int, frames: np.ndarray, correction: np.ndarray,
-                   about_bone: bool) -> None:
+                   about_bone: bool, respect_dofs: bool = True) -> None:
         """Give each child of ``joint`` the rotation that keeps its limb smooth after ``joint`` was corrected.
 
         ``correction (len(frames), 4)`` is what was taken out: ``old = new * correction``.  Of the
@@ -398,6 +420,11 @@ class _Repair:
                 candidates.append((quat_multiply(kept, quat_conjugate(handed_on)), handed_on))
             candidates.append((own, None))
             turns, moves = [], []
+
+            def trial_of(rotations, child=child):
+                trial = q.copy()
+                trial[frames, child] = rotations
+                return trial
             # Judged where the glitch goes in and out: inside it other glitches may move the limb.
             windows = [(lo, min(lo + MAX_SPREAD + 1, hi)), (max(hi - MAX_SPREAD - 1, lo), hi)]
             for rotations, _ in candidates:
@@ -406,6 +433,13 @@ class _Repair:
                 turns.append(max(_max_step(trial[:, child], a, b) for a, b in windows))
                 moves.append(max(self._largest_move(trial, a, b, child) for a, b in windows)
                              if turns[-1] <= self.limit else np.inf)
+            # A candidate that takes a 1-DOF child off its axis is a pose the skeleton cannot
+            # hold (a knee under a thigh turned by less than half a turn): only if all do.
+            off_axis = [dof_violation(self.skeleton, [child], trial_of(rotations), q) > DOF_TOLERANCE
+                        for rotations, _ in candidates]
+            if respect_dofs and not all(off_axis):
+                moves = [np.inf if off else move for move, off in zip(moves, off_axis)]
+                turns = [np.inf if off else turn for turn, off in zip(turns, off_axis)]
             if np.isfinite(min(moves)):
                 choice = next(k for k, move in enumerate(moves) if move <= min(moves) + 1e-3)
             else:
@@ -413,10 +447,40 @@ class _Repair:
             rotations, handed_on = candidates[choice]
             q[frames, child] = rotations
             if handed_on is not None:
-                self.compensate(q, child, frames, handed_on, True)
+                self.compensate(q, child, frames, handed_on, True, respect_dofs)
 
-    def repaired(self, q: np.ndarray, span: _Span) -> np.ndarray:
-        """``q`` with ``span``'s glitch taken out."""
+    def repaired(self, q: np.ndarray, span: _Span, respect_dofs: bool = True) -> np.ndarray:
+        """``q`` with ``span``'s glitch taken out.
+
+        A flip about the bone is also tried as an exact half turn: the only turn about a thigh or
+        an upper arm that the bent hinge below it can follow with its shin or forearm kept where
+        it is (the knee's angle negated); of the two, the one that keeps every 1-DOF joint of the
+        limb on its axis and inside the range the rest of the clip shows, then the smoother.
+        """
+        plans = [self._repaired(q, span, half_turn=False, respect_dofs=respect_dofs)]
+        if respect_dofs and span.about_bone and span.size >= FLIP_SIZE and not span.spike:
+            plans.append(self._repaired(q, span, half_turn=True, respect_dofs=True))
+        return min(plans, key=lambda trial: self._plan_score(q, trial, span))
+
+    def _plan_score(self, before: np.ndarray, after: np.ndarray, span: _Span) -> tuple[bool, bool, int, bool]:
+        """(a joint of the limb steps over the limit, a 1-DOF joint of it leaves its axis, the
+        largest step of the limb's points in mm, a hinge of it leaves the clip's range) where the
+        glitch goes in and out.  The points' steps come before the range: an elbow that the
+        capture straightened through (HDM_mm_throwBasketball_011, at 348) is on the other branch
+        of the hinge, and keeping the hand where the markers put it is the nearer repair."""
+        joints = subtree(self.skeleton, span.joint)
+        lo, hi = max(span.start - 1 - MAX_SPREAD, 0), min(span.stop + MAX_SPREAD, len(after) - 1)
+        steps = max(_max_step(after[:, j], lo, hi) for j in joints)
+        outside = np.ones(len(after), bool)
+        outside[span.start:span.stop] = False
+        off_axis = dof_violation(self.skeleton, joints, after, before) > DOF_TOLERANCE
+        out_of_range = any(
+            _outside_range(self.skeleton, j, after[~outside, j], before[outside, j], before[~outside, j])
+            for j in joints if len(self.skeleton.rotation_channels(j)) == 1)
+        move = max(self._largest_move(after, lo, hi, j) for j in joints)
+        return steps > self.limit, off_axis, round(1000 * move), out_of_range
+
+    def _repaired(self, q: np.ndarray, span: _Span, half_turn: bool, respect_dofs: bool) -> np.ndarray:
         q = q.copy()
         joint, frames = span.joint, np.arange(span.start, span.stop)
         track = q[:, joint]
@@ -425,6 +489,10 @@ class _Repair:
         about_bone = span.about_bone
         if about_bone:   # take out only the turn about the bone: the bone stays where it is
             _, correction = swing_twist(correction, self.axes[joint])
+            if half_turn:
+                turn = np.angle(np.exp(1j * twist_angle(correction, self.axes[joint])).mean())
+                correction = np.broadcast_to(axis_angle_quat(self.axes[joint], np.copysign(np.pi, turn)),
+                                             correction.shape).copy()
             new = quat_multiply(track[frames], quat_conjugate(correction))
         trial = track.copy()
         trial[frames] = new
@@ -436,8 +504,20 @@ class _Repair:
             correction = quat_multiply(quat_conjugate(new), track[frames])
             about_bone = False
         q[frames, joint] = new
-        self.compensate(q, joint, frames, correction, about_bone)
+        self.compensate(q, joint, frames, correction, about_bone, respect_dofs)
         return make_continuous(q, axis=0)
+
+    def points_jump(self, q: np.ndarray) -> bool:
+        """Whether a joint or end site steps more than both twice the clip's 99th-percentile step
+        and the clip's own largest step (issue 21 §2)."""
+        if self._point_bound is None:
+            self._point_bound = np.maximum(2 * np.percentile(self._point_steps(self.motion.rotations), 99, axis=0),
+                                           self._point_steps(self.motion.rotations).max(axis=0))
+        return bool((self._point_steps(q) > self._point_bound + 1e-9).any())
+
+    def _point_steps(self, q: np.ndarray) -> np.ndarray:
+        points = self.motion.copy(rotations=q).positions(end_sites=sorted(self.skeleton.end_sites))
+        return np.linalg.norm(np.diff(points, axis=0), axis=-1)
 
     def spans(self, q: np.ndarray) -> list[_Span]:
         return _spans(q, self.skeleton, self.motion.fps, lambda: self.axes)
@@ -474,6 +554,10 @@ def repair_glitches(motion: Motion) -> Motion:
             break
         span = min(todo, key=lambda s: (s.joint, s.start))
         trial = repair.repaired(q, span)
+        if repair.points_jump(trial):
+            # Where keeping the limb's hinges on their axes makes its points jump (the capture twisted
+            # the forearm too: HDM_tr_rotateArmsBothBackward1Reps_016), the smooth repair wins.
+            trial = repair.repaired(q, span, respect_dofs=False)
         if any((s.joint, s.start, s.stop) == (span.joint, span.start, span.stop) for s in repair.spans(trial)):
             failed.add((span.joint, span.start, span.stop))
             continue

@@ -15,9 +15,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from .glitches import bone_axes
+from .joint_dofs import dof_violation, subtree
 from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_multiply,
                         quat_normalize, twist_angle)
-from .skeleton import Skeleton
+from .skeleton import Motion, Skeleton
 
 __all__ = ["CALIBRATION_TWIST", "mean_tracks", "consistent_quaternions"]
 
@@ -45,27 +46,81 @@ def mean_tracks(rotations: np.ndarray) -> np.ndarray:
     return quat_normalize(np.einsum("nj,nfjc->fjc", signs * near, rotations))
 
 
-def _turn_back(q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, joint: int, angle: float,
-               mean: np.ndarray, rotating: np.ndarray) -> None:
-    """Turn ``joint`` of one clip ``q (F, J, 4)`` by ``-angle`` about its bone, its limb kept in place.
+#: Degrees by which turning a joint may move a 1-DOF joint below it off its axis: the bones' rest
+#: offsets are not exactly collinear (HDM05's forearm points 0.3° off the upper arm's axis).
+DOF_TOLERANCE = 0.5
+#: Metres by which turning a joint may move a point of its limb (the same non-collinear offsets:
+#: 0.3° on a 0.3 m forearm is 1.6 mm).
+POINT_TOLERANCE = 0.003
 
-    Each rotating child either keeps its world orientation or hands the turn on about its own bone
-    (its limb's points stay either way): whichever is nearer the other clips' ``mean``.
+
+class _Limb:
+    """One clip's rotations ``(F, J, 4)`` as they were, and how a turned version of them scores."""
+
+    def __init__(self, q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, mean: np.ndarray,
+                 rotating: np.ndarray):
+        self.original, self.skeleton, self.axes, self.mean, self.rotating = q, skeleton, axes, mean, rotating
+        self.end_sites = sorted(skeleton.end_sites)
+        self.points_before = self.points(q)
+
+    def points(self, q: np.ndarray) -> np.ndarray:
+        """Every joint's and end site's position, the root at the origin (what a turn must keep)."""
+        clip = Motion(self.skeleton, fps=1.0, root_translation=np.zeros((len(q), 3)), rotations=q)
+        return clip.positions(end_sites=self.end_sites)
+
+    def score(self, q: np.ndarray, joint: int) -> tuple[bool, bool, float]:
+        """How ``q`` leaves ``joint``'s limb: (a 1-DOF joint moved off its axis, a point moved,
+        summed mean distance of the limb's joints to the other clips' mean); smaller is better."""
+        joints = subtree(self.skeleton, joint)
+        columns = joints + [self.skeleton.n_joints + k for k, j in enumerate(self.end_sites) if j in joints]
+        moved = float(np.linalg.norm(self.points(q)[:, columns] - self.points_before[:, columns], axis=-1).max())
+        distance = sum(float(quat_angle(q[:, j], self.mean[:, j]).mean()) for j in joints if self.rotating[j])
+        return (dof_violation(self.skeleton, joints, q, self.original) > DOF_TOLERANCE,
+                moved > POINT_TOLERANCE, distance)
+
+    def compensated(self, q: np.ndarray, joint: int, angle: float) -> np.ndarray:
+        """``q`` with ``joint``'s children given rotations for ``joint`` turned by ``-angle`` about its bone.
+
+        Each rotating child either keeps its world orientation or hands the turn on about its own
+        bone (its points stay either way), whichever leaves its limb better by :meth:`score`: a
+        1-DOF joint kept on its axis first (a half turn about the upper arm flips the elbow's hinge
+        axis, so the elbow keeps its hinge only by handing the turn on: ``R_y(π) R_x(θ) R_y(π)⁻¹ =
+        R_x(−θ)``, and the wrist, which twists about the forearm, takes it), then its points where
+        they were, then nearness to the other clips' mean.
+        """
+        correction = axis_angle_quat(self.axes[joint], angle)
+        for child in self.skeleton.children(joint):
+            if not self.rotating[child]:
+                continue
+            kept = q.copy()
+            kept[:, child] = quat_multiply(correction, q[:, child])
+            trials = [kept]
+            if self.axes[child].any():
+                handed = kept.copy()
+                handed[:, child] = quat_multiply(kept[:, child], quat_conjugate(axis_angle_quat(self.axes[child], angle)))
+                trials.append(self.compensated(handed, child, angle))
+            q = min(trials, key=lambda trial: self.score(trial, child))
+        return q
+
+
+def _turn_back(q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, joint: int, angle: float,
+               mean: np.ndarray, rotating: np.ndarray) -> tuple[np.ndarray, float | None]:
+    """One clip ``q (F, J, 4)`` with ``joint`` turned back by ``angle`` about its bone, its limb kept.
+
+    Tried: the turn by ``angle`` and by a half turn the same way (the only turn about the upper arm
+    that a bent hinge elbow below it can follow, see :meth:`_Limb.compensated`); the one that
+    keeps the limb's 1-DOF joints on their axes and its points in place and is nearest the mean,
+    or no turn when neither keeps them.  Returns the rotations and the turn made (None: none).
     """
-    correction = axis_angle_quat(axes[joint], angle)
-    q[:, joint] = quat_multiply(q[:, joint], quat_conjugate(correction))
-    for child in skeleton.children(joint):
-        if not rotating[child]:
-            continue
-        kept = quat_multiply(correction, q[:, child])
-        candidates = [(kept, False)]
-        if axes[child].any():
-            candidates.append((quat_multiply(kept, quat_conjugate(axis_angle_quat(axes[child], angle))), True))
-        distances = [float(quat_angle(c, mean[:, child]).mean()) for c, _ in candidates]
-        rotations, handed_on = candidates[int(np.argmin(distances))]
-        q[:, child] = rotations
-        if handed_on:
-            _turn_back(q, skeleton, axes, child, angle, mean, rotating)
+    limb = _Limb(q, skeleton, axes, mean, rotating)
+    plans = [(limb.score(q, joint), None, q)]
+    for turn in sorted({float(angle), float(np.copysign(np.pi, angle))}):
+        trial = q.copy()
+        trial[:, joint] = quat_multiply(q[:, joint], quat_conjugate(axis_angle_quat(axes[joint], turn)))
+        trial = limb.compensated(trial, joint, turn)
+        plans.append((limb.score(trial, joint), turn, trial))
+    score, turn, best = min(plans, key=lambda plan: plan[0])
+    return best, turn
 
 
 def consistent_quaternions(rotations: np.ndarray, skeletons: Sequence[Skeleton], mean: np.ndarray | None = None
@@ -109,10 +164,11 @@ def consistent_quaternions(rotations: np.ndarray, skeletons: Sequence[Skeleton],
         angles = calibration_offsets([k])[0]
         for j in range(q.shape[2]):   # parents first: a turn handed on changes the children's offsets
             if abs(angles[j]) > limit and axes[j].any():
-                _turn_back(q[k], skeleton, axes, j, float(angles[j]), mean, rotating)
-                if not any(name == skeleton.names[skeleton.parents[j]] for name, _ in turned[k]):
+                q[k], turn = _turn_back(q[k], skeleton, axes, j, float(angles[j]), mean, rotating)
+                if turn is not None and not any(name == skeleton.names[skeleton.parents[j]]
+                                                for name, _ in turned[k]):
                     # a child turned after its parent is the same calibration, reported once
-                    turned[k].append((skeleton.names[j], round(float(np.degrees(angles[j])), 1)))
+                    turned[k].append((skeleton.names[j], round(float(np.degrees(turn)), 1)))
                 angles = calibration_offsets([k])[0]
     signs = np.sign(np.einsum("nfjc,fjc->nj", q, mean))
     signs[signs == 0] = 1.0

@@ -194,3 +194,14 @@ def test_the_bd_dg_wrist_no_longer_spins_in_a_blend(mocap_dir):
     steps = quat_angle(blend.rotations[1:, wrist], blend.rotations[:-1, wrist], degrees=True)
     assert steps.max() < 60.0, steps.max()       # 179° per 30 Hz frame before (issue 21)
     assert step_limit(30.0) == 150.0
+
+
+def test_a_flipped_upper_arm_is_repaired_with_the_elbow_on_its_hinge(hdm05):
+    from motion_tensor import motion_quality
+    # main left rradius 9-20° off its hinge in these (the source is on it to 1e-6°); mm_011 and
+    # tr_throwBasketball_014 are still repaired the smooth way, off the hinge (their fingers would jump)
+    for name in ("HDM_mm_throwBasketball_010_120", "HDM_tr_rotateArmsBothBackward1Reps_014_120",
+                 "HDM_bk_depositFloorR_007_120"):
+        clip = hdm05[name]
+        assert motion_quality(clip).hinge_off_axis < 1e-3
+        assert motion_quality(repair_glitches(clip)).hinge_off_axis <= 1.0, name

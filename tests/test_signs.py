@@ -1,0 +1,55 @@
+"""Calibration twists aligned without taking 1-DOF joints off their axes (issue 21 §3, real clips)."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from motion_tensor import MotionModel, build_tensor, load_many, motion_quality, resample
+from motion_tensor.signs import POINT_TOLERANCE, consistent_quaternions
+
+#: Degrees a cell or a blend may leave a hinge: the source clips are on theirs to 1e-6°, the
+#: alignment's own tolerance (signs.DOF_TOLERANCE) is half of it.
+HINGE_LIMIT = 1.0
+
+
+def _classes(mocap_dir, *classes):
+    return [m for c in classes for m in load_many(mocap_dir / "hdm05" / "cut_amc" / c)
+            if m.labels["repetition"] <= 3]
+
+
+# hop + throwBasketball holds too but for HDM_mm_throwBasketball_011, whose rhumerus flip is repaired
+# the smooth way (rradius 19.6° off): keeping the elbow on its hinge there makes the fingers jump 11 cm.
+@pytest.mark.parametrize("classes", [("grabHighR", "depositFloorR")])
+def test_cells_and_blends_keep_the_1dof_joints_on_their_hinges(mocap_dir, classes):
+    clips = _classes(mocap_dir, *classes)
+    assert max(motion_quality(m).hinge_off_axis for m in clips) < 1e-3
+    tensor = build_tensor(clips, fill="impute")
+    model = MotionModel(tensor)
+    labels = tensor.labels
+    weights = [{mode: {label: 1.0} for mode, label in zip(labels, cell)}
+               for cell in itertools.product(*labels.values())]
+    weights += [{mode: {a: 0.5, b: 0.5}} for mode in ("actor", "style")
+                for a, b in itertools.combinations(labels[mode], 2)]
+    off = {str(w): motion_quality(model.synthesize(w)).hinge_off_axis for w in weights}
+    worst = max(off, key=off.get)
+    # main had tr's depositFloorR cells 23-26° and tr's hopBothLegs1hops cells 62° off
+    assert off[worst] <= HINGE_LIMIT, (worst, off[worst])
+
+
+def test_a_humerus_on_another_calibration_is_turned_a_half_turn_and_the_elbow_keeps_its_hinge(mocap_dir):
+    folder = mocap_dir / "hdm05" / "cut_amc" / "depositFloorR"
+    clips = [resample(m, n_frames=80) for m in load_many(sorted(folder.glob("HDM_*_depositFloorR_0*_120.amc")))
+             if m.labels["repetition"] <= 2]
+    rotations, turned, _ = consistent_quaternions(np.stack([m.rotations for m in clips]),
+                                                  [m.skeleton for m in clips])
+    for clip, q, turns in zip(clips, rotations, turned):
+        after = clip.copy(rotations=q)
+        assert motion_quality(after).hinge_off_axis <= HINGE_LIMIT, clip.name
+        ends = sorted(clip.skeleton.end_sites)
+        moved = np.linalg.norm(after.positions(end_sites=ends) - clip.positions(end_sites=ends), axis=-1)
+        assert moved.max() <= POINT_TOLERANCE, (clip.name, moved.max())
+        if clip.name.startswith("HDM_tr"):
+            assert [(joint, abs(angle)) for joint, angle in turns] == [("rhumerus", 180.0)], turns
+        else:
+            assert turns == [], (clip.name, turns)
