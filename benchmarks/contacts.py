@@ -19,6 +19,20 @@ fix's own contacts):
 - ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
 - 64 frames fix in at most 20 ms (median, one BLAS thread).
 
+The hop/jog model is judged before (``references="one"``: the jog's four steps
+squeezed onto the hop's 22 frames) and after (the default: hop and jog each on a
+reference of their own, 61 frames), its outputs as stored and played at their
+blended timing (``timing=True``, Blender's Blend Timing default; reconstructions
+at their cell's own timing).  On main at 452eeec + references of their own:
+grab/deposit 89 of 104 (one reference either way); hop/jog as stored 27 -> 70 of
+82 (blends and styles 13 -> 9 of 14: the fix now pops above +2 deg/frame on five
+actor blends; 'one' passed them by lifting gliding feet off the floor), at their
+timing 55 -> 53 of 82: every blend and style but actor mm/tr (pop +2.1) passes;
+the failures are truncated reconstructions, whose frame ranks 20/12/6 now cut a
+61-frame tensor (rank 20 of 22 frames was nearly lossless), most failing toe
+speed against the pooled clips' median (0.229 m/s) that the hop's own clips
+exceed (median 0.25 m/s).
+
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,
 default ``../shared/mocap``).
@@ -51,6 +65,7 @@ from motion_tensor.quality import _flexion_signs, _hinge_axes, motion_quality  #
 from motion_tensor.report import run_times  # noqa: E402
 from motion_tensor.tensor import build_tensor  # noqa: E402
 from motion_tensor.tensor.model import MotionModel  # noqa: E402
+from motion_tensor.tensor.timing import retime  # noqa: E402
 
 TARGET_MS = 20.0
 TARGET_RATIO = 1.2
@@ -62,6 +77,11 @@ TRUNCATIONS = ((20, 26), (12, 16), (6, 8))
 MODELS = {"grab/deposit": ("grabHighR", "depositFloorR"),
           "hop/jog": ("hopBothLegs1hops", "jogLeftCircle4StepsRstart")}
 REPETITIONS = 3
+#: Per model, the builds judged in one run: before (one reference) and after (the default, which
+#: gives hop and jog references of their own and leaves grab/deposit on one), the outputs as stored
+#: and played at their blended timing (Blender's Blend Timing default).
+RUNS = {"grab/deposit": (("auto", False),),
+        "hop/jog": (("one", False), ("auto", False), ("one", True), ("auto", True))}
 
 
 def data_dir() -> Path:
@@ -80,20 +100,23 @@ def clip_paths(data: Path, styles) -> list[Path]:
     return [p for s in styles for a in actors for p in takes[a][s][:REPETITIONS]]
 
 
-def model_outputs(model: MotionModel) -> list[tuple[str, object]]:
+def model_outputs(model: MotionModel, timing: bool = False) -> list[tuple[str, object]]:
+    """The outputs judged; with ``timing`` the syntheses blend the cells' timing (``timing=True``,
+    Blender's Blend Timing default) and each reconstruction plays at its cell's own timing."""
     tensor = model.tensor
     styles, actors = tensor.labels["style"], tensor.labels["actor"]
-    cases = [("default weights", model.synthesize())]
-    cases += [(f"style {a}/{b} 50/50", model.synthesize({"style": {a: 0.5, b: 0.5}}))
+    cases = [("default weights", model.synthesize(timing=timing))]
+    cases += [(f"style {a}/{b} 50/50", model.synthesize({"style": {a: 0.5, b: 0.5}}, timing=timing))
               for i, a in enumerate(styles) for b in styles[i + 1:]]
-    cases += [(f"style {s}", model.synthesize({"style": {s: 1.0}})) for s in styles]
-    cases += [(f"actor {a}/{b} 50/50", model.synthesize({"actor": {a: 0.5, b: 0.5}}))
+    cases += [(f"style {s}", model.synthesize({"style": {s: 1.0}}, timing=timing)) for s in styles]
+    cases += [(f"actor {a}/{b} 50/50", model.synthesize({"actor": {a: 0.5, b: 0.5}}, timing=timing))
               for i, a in enumerate(actors) for b in actors[i + 1:]]
     for frame_rank, dof_rank in TRUNCATIONS:
         truncated = model.truncate({"frame": frame_rank, "dof": dof_rank})
         cases += [(f"rec {frame_rank}/{dof_rank} "
                    + "/".join(str(v) for v in tensor.cell_labels(cell).values()),
-                   truncated.reconstruct(cell)) for cell in tensor.cells()]
+                   retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+                   if timing else truncated.reconstruct(cell)) for cell in tensor.cells()]
     return cases
 
 
@@ -141,9 +164,11 @@ def _value(value, scale=1.0, digits=2) -> str:
     return "n/a" if value is None else f"{scale * value:.{digits}f}"
 
 
-def report_model(name: str, styles, data: Path) -> tuple[int, int, object]:
+def report_model(name: str, styles, data: Path, references: str = "auto",
+                 timing: bool = False) -> tuple[int, int, object]:
     clips = load_many(clip_paths(data, styles))
-    model = MotionModel(build_tensor(clips, fill="impute"))
+    model = MotionModel(build_tensor(clips, fill="impute", references=references))
+    name = f"{name}, references={references!r}" + (", timing=True" if timing else "")
     speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
               if q.toe_speed_low is not None]
     limit = TARGET_RATIO * float(np.median(speeds))
@@ -152,7 +177,7 @@ def report_model(name: str, styles, data: Path) -> tuple[int, int, object]:
     print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'knee off':>11} "
           f"{'knee flex':>13} {'p99 pop':>13}  failing")
     rows, failed = [], 0
-    for label, motion in model_outputs(model):
+    for label, motion in model_outputs(model, timing):
         fixed = fix_foot_skate(motion)
         before, after = motion_quality(motion), motion_quality(fixed)
         knees = knee_hinges(motion), knee_hinges(fixed)
@@ -193,9 +218,14 @@ def main(argv=None) -> int:
         print(f"no HDM05 clips under {data}: nothing to measure")
         return 1
     model = None
+    summary = []
     for name, styles in MODELS.items():
-        _, _, built = report_model(name, styles, data)
-        model = model or built
+        for references, timing in RUNS[name]:
+            failed, total, built = report_model(name, styles, data, references, timing)
+            summary.append(f"{name}, references={references!r}{', timing=True' if timing else ''}: "
+                           f"{total - failed} of {total} outputs meet every target")
+            model = model or built
+    print("\n".join(summary) + "\n")
     tensor = model.tensor
     blend = model.synthesize({"style": dict.fromkeys(tensor.labels["style"], 0.5)})
     timed = {
