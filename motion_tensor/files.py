@@ -1,4 +1,4 @@
-"""Writing files atomically: the one helper every file MotionTensor writes goes through.
+"""Files: the one atomic write every file MotionTensor writes goes through, and the one JSON reader.
 
 :func:`atomic_write` writes into a temporary file in the target's folder,
 flushes and fsyncs it, then renames it over the target (``os.replace``,
@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import json
 import os
 import secrets
 import stat
@@ -39,7 +40,7 @@ from typing import IO
 
 from .errors import FileWriteError, MotionTensorError
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "read_json"]
 
 _WRITE_MODES = ("w", "wt", "wb")
 
@@ -171,3 +172,25 @@ def _sync_folder(folder: str) -> None:
             os.fsync(descriptor)
         finally:
             os.close(descriptor)
+
+
+def read_json(path: str | os.PathLike, what: str = "the file"):
+    """The JSON document in the UTF-8 file ``path``.
+
+    A file that cannot be read, is not UTF-8 text or is not JSON raises a
+    :class:`~motion_tensor.errors.MotionTensorError` naming the file, the line
+    (and column) where the JSON breaks and ``what`` the file was to be, e.g.
+    ``walk.json:3: the bone map is not JSON: Expecting ',' delimiter (column 5)``.
+    """
+    shown = os.fspath(path)
+    try:
+        with open(shown, encoding="utf-8") as file:
+            return json.load(file)
+    except OSError as err:
+        raise MotionTensorError(f"{shown}: cannot read {what}: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise MotionTensorError(f"{shown}: {what} is not UTF-8 text ({err.reason} at byte {err.start})") \
+            from None
+    except json.JSONDecodeError as err:
+        raise MotionTensorError(f"{shown}:{err.lineno}: {what} is not JSON: {err.msg} (column {err.colno})") \
+            from None

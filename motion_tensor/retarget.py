@@ -49,7 +49,7 @@ from typing import Mapping
 import numpy as np
 
 from .errors import MotionTensorError
-from .files import atomic_write
+from .files import atomic_write, read_json
 from .physics.landmarks import LANDMARK_NAMES, Landmarks, find_landmarks, side_and_part
 from .rotations import (
     IDENTITY, matrix_to_quat, nearest_rotation, quat_apply, quat_conjugate, quat_multiply,
@@ -351,16 +351,7 @@ def load_bone_map(path: str | os.PathLike, *, source: Skeleton | None = None,
                   target: Skeleton | None = None) -> dict[str, str]:
     """Read a JSON bone-map preset; with ``source``/``target``, check its names against them."""
     path = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as f:
-            document = json.load(f)
-    except OSError as exc:
-        raise MotionTensorError(f"{path}: cannot read the bone map: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise MotionTensorError(f"{path}: a bone map is UTF-8 JSON text") from None
-    except json.JSONDecodeError as exc:
-        raise MotionTensorError(f"{path}:{exc.lineno}: the bone map is not JSON: {exc.msg}") \
-            from None
+    document = read_json(path, "the bone map")
     if not isinstance(document, dict) or document.get("format") != BONE_MAP_FORMAT:
         raise MotionTensorError(f"{path}: not a bone map (expected a JSON object with "
                                 f"\"format\": \"{BONE_MAP_FORMAT}\")")

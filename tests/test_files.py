@@ -208,3 +208,20 @@ def test_the_error_pickles_with_its_fields():
                                                      errno.ENOENT)))
     assert str(error) == "cannot write /x/y.bvh: the folder /x does not exist"
     assert (error.path, error.errno, error.filename) == ("/x/y.bvh", errno.ENOENT, "/x/y.bvh")
+
+
+def test_read_json_names_the_file_the_line_and_what_it_was_to_be(tmp_path):
+    from motion_tensor.files import read_json
+    path = tmp_path / "preset.json"
+    path.write_text('{"a": [1, 2],\n "b": 3\n "c": 4}\n', encoding="utf-8")
+    with pytest.raises(MotionTensorError, match=r"preset\.json:3: the bone map is not JSON: Expecting ',' "
+                                                r"delimiter \(column 2\)"):
+        read_json(path, "the bone map")
+    path.write_bytes(b'{"name": "Gr\xfcn"}')  # Latin-1, as old exporters wrote
+    with pytest.raises(MotionTensorError, match=r"preset\.json: the session is not UTF-8 text \(invalid start "
+                                                r"byte at byte 12\)"):
+        read_json(path, "the session")
+    with pytest.raises(MotionTensorError, match=r"missing\.json: cannot read segment override: No such file"):
+        read_json(tmp_path / "missing.json", "segment override")
+    path.write_text('{"name": "Grün", "values": [1.5, null]}', encoding="utf-8")
+    assert read_json(path) == {"name": "Grün", "values": [1.5, None]}

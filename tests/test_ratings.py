@@ -150,7 +150,7 @@ def test_session_json_round_trip_and_validation(tmp_path):
     with pytest.raises(MotionTensorError, match="entry 2 repeats entry 1"):
         load_session(path)
     path.write_text("{not json", encoding="utf-8")
-    with pytest.raises(MotionTensorError, match="not a JSON session file"):
+    with pytest.raises(MotionTensorError, match=r"session.json:1: the session is not JSON: .*\(column 2\)"):
         load_session(path)
     with pytest.raises(FileWriteError, match="does not exist"):
         session.save(tmp_path / "missing" / "session.json")

@@ -45,7 +45,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
@@ -53,6 +52,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import MotionTensorError
+from ..files import read_json
 from ..skeleton import Motion, Skeleton
 from .landmarks import END_SITE_SUFFIX, BodyPoint, combine, end_site_ref, find_landmarks
 
@@ -332,15 +332,7 @@ def _read_override(override) -> dict[str, Any]:
     if override is None:
         return {}
     if isinstance(override, (str, os.PathLike)):
-        path = os.fspath(override)
-        try:
-            with open(path, encoding="utf-8") as f:
-                override = json.load(f)
-        except OSError as exc:
-            raise MotionTensorError(f"{path}: cannot read segment override: {exc}") from None
-        except json.JSONDecodeError as exc:
-            raise MotionTensorError(f"{path}:{exc.lineno}: segment override is not JSON: "
-                                    f"{exc.msg}") from None
+        override = read_json(override, "segment override")
     if not isinstance(override, Mapping) or set(override) - {"landmarks", "segments"}:
         raise MotionTensorError(
             "segment override must be a dict with keys 'landmarks' and/or 'segments', got "

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MotionTensorError, quoted
-from ..files import atomic_write
+from ..files import atomic_write, read_json
 from ..tensor.ranks import format_ranks, parse_rank_setting
 from .scale import CANNOT_TELL, GRADES
 
@@ -144,15 +144,7 @@ class RatingSession:
 
 def load_session(path: str | os.PathLike) -> RatingSession:
     """The session saved at ``path`` by :meth:`RatingSession.save`."""
-    shown = os.fspath(path)
-    try:
-        with open(path, encoding="utf-8") as file:
-            data = json.load(file)
-    except OSError as err:
-        raise MotionTensorError(f"{shown}: cannot read the session: {err.strerror or err}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise MotionTensorError(f"{shown}: not a JSON session file ({err})") from None
-    return RatingSession.from_dict(data, where=shown)
+    return RatingSession.from_dict(read_json(path, "the session"), where=os.fspath(path))
 
 
 def pair_key(clip: str, ranks: Mapping[str, int]) -> tuple:
