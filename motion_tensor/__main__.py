@@ -277,14 +277,14 @@ def quality_motions(clips: list[Motion], tensor, model, truncation: dict[str, in
     """Per row of :data:`QUALITY_GROUPS`, the motions measured for a model of ``clips``."""
     from itertools import combinations
 
-    from .preprocess import resample
+    from .preprocess import at_rate
     labels = tensor.labels
     cells = [cell for cell in tensor.cells() if tensor.observed[cell]]
     truncated = model.truncate({mode: min(rank, model.ranks[mode])
                                 for mode, rank in truncation.items() if mode in model.ranks})
     actors, styles = labels.get("actor", []), labels.get("style", [])
     return {
-        QUALITY_GROUPS[0]: [m if abs(m.fps - 30.0) < 1e-9 else resample(m, fps=30.0) for m in clips],
+        QUALITY_GROUPS[0]: [at_rate(m, 30.0) for m in clips],
         QUALITY_GROUPS[1]: [tensor.motion(cell) for cell in cells],
         QUALITY_GROUPS[2]: [model.synthesize({"actor": {a: 0.5, b: 0.5}})
                             for a, b in combinations(actors, 2)],

@@ -56,7 +56,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .errors import MotionTensorError
-from .preprocess import normalize_root, orientation_filter, resample
+from .preprocess import at_rate, normalize_root, orientation_filter, resample
 from .physics.facing import up_rotation
 from .rotations import quat_angle, quat_apply, quat_multiply
 from .signs import consistent_quaternions, mean_tracks
@@ -146,8 +146,7 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
                                     "with a feature spec (a preset name or a list of names)")
         from .warping.align import align_motions
         clip = orientation_filter(motion)
-        if abs(clip.fps - reference.fps) > 1e-9 * reference.fps:
-            clip = resample(clip, fps=reference.fps)
+        clip = at_rate(clip, reference.fps)
         # Tensors from before the group size was recorded unit-scaled the features' 3-vectors.
         warped = normalize_root(align_motions([clip], reference=reference,
                                               features=preparation["features"],
@@ -159,8 +158,7 @@ def _prepared(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict | No
         raise MotionTensorError(f"clip {name!r}: the model's clips were aligned by a custom "
                                 "function, which a model cannot repeat on a new clip")
     aligned = warped
-    if abs(aligned.fps - tensor.fps) > 1e-9 * tensor.fps:
-        aligned = resample(aligned, fps=tensor.fps)
+    aligned = at_rate(aligned, tensor.fps)
     if aligned.n_frames != tensor.n_frames:
         aligned = resample(aligned, n_frames=tensor.n_frames)
     codec = tensor.codec

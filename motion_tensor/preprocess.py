@@ -41,12 +41,13 @@ from .errors import MotionTensorError
 from .physics.facing import facing_direction, heading_angle, up_rotation
 from .rotations import (quat_apply, quat_conjugate, quat_exp, quat_log, quat_multiply,
                         quat_normalize, quat_slerp, make_continuous)
+from .rates import same_rate
 from .skeleton import Motion
 # Capture glitches are repaired before everything else; their module holds the geometry.
 from .glitches import Glitch, find_glitches, repair_glitches
 
-__all__ = ["orientation_filter", "normalize_root", "resample", "preprocess", "Glitch", "find_glitches",
-           "repair_glitches"]
+__all__ = ["orientation_filter", "normalize_root", "resample", "at_rate", "preprocess", "Glitch",
+           "find_glitches", "repair_glitches"]
 
 #: The binomial mask Lee & Shin (2002) use as their example.
 DEFAULT_MASK = (1, 4, 6, 4, 1)
@@ -252,6 +253,12 @@ def resample(motion: Motion, fps: float | None = None, n_frames: int | None = No
         return _sample_at(motion, np.zeros(n_frames), motion.fps)
     times = np.linspace(0.0, motion.n_frames - 1, n_frames)
     return _sample_at(motion, times, (n_frames - 1) / span)
+
+
+def at_rate(motion: Motion, fps: float) -> Motion:
+    """``motion`` at ``fps``: itself when its rate is the same (:func:`~motion_tensor.rates.same_rate`),
+    else resampled to it (:func:`resample`)."""
+    return motion if same_rate(motion.fps, fps) else resample(motion, fps=fps)
 
 
 # ---------------------------------------------------------------------------

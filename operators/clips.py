@@ -130,6 +130,7 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
     def _update_scene(self, scene, clips, n_frames: int) -> None:
         """The scene's rate, and range ``1 .. n_frames``, as the options ask; a warning when the clips'
         rates differ and the scene can play only one of them."""
+        from ..motion_tensor.rates import same_rate
         asked = [name for name, on in (("Use Clip Frame Rate", self.use_clip_frame_rate),
                                        ("Update Scene Duration", self.update_scene_duration)) if on]
         if not asked:
@@ -137,11 +138,10 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
         change_scene_timing(self, scene, clips[-1].fps if self.use_clip_frame_rate else None,
                             n_frames if self.update_scene_duration else None,
                             f"untick {' and '.join(asked)} to keep it")
-        if self.use_clip_frame_rate:
+        if self.use_clip_frame_rate and any(not same_rate(c.fps, clips[-1].fps) for c in clips):
             rates = sorted({round(c.fps, 6) for c in clips})
-            if len(rates) > 1:
-                self.report({'WARNING'}, f"Clips have different frame rates {rates}; the scene "
-                                         f"plays at {clips[-1].fps:g} fps")
+            self.report({'WARNING'}, f"Clips have different frame rates {rates}; the scene "
+                                     f"plays at {clips[-1].fps:g} fps")
 
     def _read(self, paths, window_manager):
         """The readable files' Motions (through the core's format table) and the skipped paths."""
@@ -227,12 +227,13 @@ def partial_read_warning(clips) -> str | None:
 
 def clip_timing(clip) -> str:
     """One line for the Clips panel: the capture's rate and length, and the rate its keys play at."""
+    from ..motion_tensor.rates import same_rate
     from .bridge import FPS_PROPERTY
     captured = f"Captured at {clip.fps:.4g} fps, {clip.frames} frames"
     keyed = float(clip.action.get(FPS_PROPERTY, 0.0)) if clip.action is not None else 0.0
     if not keyed:
         return captured
-    if abs(keyed - clip.fps) <= 1e-6 * clip.fps:
+    if same_rate(keyed, clip.fps):
         return captured + ", keyed frame for frame"
     return captured + f", keyed at {keyed:.4g} fps"
 

@@ -258,3 +258,19 @@ def test_preprocess_with_a_reference_warps_before_normalising(mocap_dir):
     assert result.root_translation[0, [0, 2]] == pytest.approx(
         [0, 0], abs=rigid_tolerance(clips[1].root_translation))
     assert "warping_path" in result.metadata and "orientation_filter" in result.metadata
+
+
+def test_one_rate_rule_keeps_clips_whose_rate_is_the_same_and_resamples_the_others():
+    """same_rate: within a relative 1e-6, where no frame of a clip of 500,000 frames moves by half a
+    frame; at_rate leaves such a clip as it is (no blur) and resamples any other."""
+    from motion_tensor.preprocess import at_rate
+    from motion_tensor.rates import RATE_TOLERANCE, same_rate
+    assert 500_000 * RATE_TOLERANCE <= 0.5
+    assert same_rate(30.0, 30.0 * (1 + RATE_TOLERANCE)) and same_rate(30.0 * (1 + RATE_TOLERANCE), 30.0)
+    assert not same_rate(30.0, 30.0 * (1 + 2 * RATE_TOLERANCE))
+    assert not same_rate(30.0, 1 / 0.033333)  # a Frame Time written to 6 digits: 30.0003 fps
+    skel = Skeleton(names=["root"], parents=[-1], offsets=[[0, 0, 0]])
+    clip = Motion(skel, fps=120.0, root_translation=np.zeros((121, 3)),
+                  rotations=np.tile([1.0, 0, 0, 0], (121, 1, 1)))
+    assert at_rate(clip, 120.0 * (1 + 1e-7)) is clip
+    assert at_rate(clip, 30.0).n_frames == 31 and at_rate(clip, 30.0).fps == 30.0

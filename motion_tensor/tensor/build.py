@@ -53,7 +53,7 @@ from ..rotations import euler_to_quat, quat_conjugate, quat_multiply, quat_norma
 from ..signs import consistent_quaternions
 from ..skeleton import Motion, Skeleton
 from ..physics.features import feature_preset_for
-from ..preprocess import normalize_root, orientation_filter, resample
+from ..preprocess import at_rate, normalize_root, orientation_filter, resample
 from ..retarget import find_bone_map, retarget as retarget_motion
 from .decomposition import impute_missing
 from .takes import choose_takes
@@ -593,7 +593,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         _refuse_other_layouts(motions, representation)
     first = motions[0].skeleton
     rate = motions[reference_index].fps
-    motions = [m if abs(m.fps - rate) <= 1e-9 * rate else resample(m, fps=rate) for m in motions]
+    motions = [at_rate(m, rate) for m in motions]
 
     labels = {mode: sorted({m.labels[mode] for m in motions}, key=_label_key) for mode in modes}
     grid = tuple(len(labels[mode]) for mode in modes)
@@ -628,7 +628,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     if n_frames is not None:
         aligned = [resample(m, n_frames=int(n_frames)) for m in aligned]
     elif fps is not None:
-        aligned = [m if abs(m.fps - fps) <= 1e-9 * fps else resample(m, fps=fps) for m in aligned]
+        aligned = [at_rate(m, fps) for m in aligned]
     lengths = {m.n_frames for m in aligned}
     if len(lengths) != 1:
         raise MotionTensorError(f"aligned motions must have equal lengths, got frame counts "

@@ -32,6 +32,7 @@ from scipy.interpolate import PchipInterpolator
 from scipy.ndimage import gaussian_filter1d
 
 from ..errors import MotionTensorError
+from ..rates import same_rate
 from ..rotations import make_continuous, quat_normalize, quat_slerp
 from ..skeleton import Motion
 from .dtw import multiscale_dtw_path
@@ -448,7 +449,7 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
     refs = {group: clips[index] for group, index in ref_index.items()}
     rate = next(iter(refs.values())).fps
     for clip in clips:
-        if abs(clip.fps - rate) > 1e-9 * rate:
+        if not same_rate(clip.fps, rate):
             raise MotionTensorError(f"align_motions: {clip.name!r} runs at {clip.fps} fps, the "
                                     f"reference {next(iter(refs.values())).name!r} at {rate}; resample first")
     if isinstance(features, str) and features == "auto":
