@@ -82,6 +82,19 @@ def hop_jog(mocap_dir):
     return [m for style in (HOP, JOG) for m in load_many(folder / style) if m.labels["repetition"] <= 3]
 
 
+@pytest.mark.parametrize("styles, together", [(("grabHighR", "depositFloorR"), True),
+                                               ((HOP, JOG), False), ((HOP, "throwBasketball"), False),
+                                               (("squat1Reps", "lieDownFloor"), False)])
+def test_the_shared_classes_are_grouped_by_their_typical_durations(mocap_dir, styles, together):
+    folder = mocap_dir / "hdm05" / "cut_amc"
+    clips = [m for style in styles for m in load_many(folder / style)]
+    groups = reference_groups(clips)
+    assert (groups is None) == together
+    if groups is not None:
+        assert all(g == groups[0] for g, m in zip(groups, clips) if m.labels["style"] == styles[0])
+        assert len(set(groups)) == 2
+
+
 @pytest.fixture(scope="module")
 def tensor(hop_jog):
     return build_tensor(hop_jog, fill="impute")

@@ -33,7 +33,8 @@ from scipy.ndimage import gaussian_filter1d
 
 from ..errors import MotionTensorError
 from ..rates import same_rate
-from ..rotations import make_continuous, quat_normalize, quat_slerp
+from ..rotations import (make_continuous, quat_conjugate, quat_exp, quat_log, quat_multiply,
+                         quat_normalize)
 from ..skeleton import Motion
 from .dtw import multiscale_dtw_path
 
@@ -165,12 +166,17 @@ def _sampled_along(motion: Motion, times: np.ndarray, rate: float, path: np.ndar
     following = np.minimum(k + 1, last)
     fraction = times - k
     q = make_continuous(quat_normalize(motion.rotations), axis=0)
+    # quat_slerp(q[k], q[following], fraction), with each pair's rotation between taken once: a clip
+    # stretched onto a longer reference samples each pair of neighbouring frames several times
+    pairs, pair_of = np.unique(k, return_inverse=True)
+    between = quat_log(quat_multiply(quat_conjugate(q[pairs]), q[np.minimum(pairs + 1, last)]))
+    rotations = quat_multiply(q[k], quat_exp(fraction[:, None, None] * between[pair_of]))
 
     def lerp(x):
         return x[k] + (x[following] - x[k]) * fraction.reshape((-1,) + (1,) * (x.ndim - 1))
 
     return motion.copy(
-        fps=rate, rotations=quat_slerp(q[k], q[following], fraction[:, None]),
+        fps=rate, rotations=rotations,
         root_translation=lerp(motion.root_translation),
         offsets=None if motion.offsets is None else lerp(motion.offsets),
         metadata={**motion.metadata, "warping_path": path, "warping_times": times})
