@@ -186,13 +186,13 @@ class MOTION_TENSOR_OT_show_confidence(NeedsModel, bpy.types.Operator):
 
 def clip_cell(model, clip) -> dict:
     """The clip's labels as the model spells them; a label the model lacks is new (a number if it is digits)."""
+    from ..motion_tensor.formats.naming import label_from_text
     cell = {}
     for mode in NATURAL_MODES:
         text = getattr(clip, mode).strip()
         if not text:
             raise ValueError(f"clip {clip.name!r} has no {mode} label: label it in the Clips list")
-        known = [v for v in model.tensor.labels[mode] if str(v) == text]
-        cell[mode] = known[0] if known else int(text) if text.isdigit() else text
+        cell[mode] = label_from_text(text, model.tensor.labels[mode])
     return cell
 
 

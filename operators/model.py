@@ -23,11 +23,6 @@ from .synthesis import show_result
 
 
 
-def _label(text: str):
-    text = text.strip()
-    return int(text) if text.isdigit() else text
-
-
 def _build_clips(scene):
     """The included clips; refuses, naming them, clips whose Action or armature was deleted."""
     clips = [c for c in scene.motion_tensor.clips if c.include]
@@ -40,7 +35,8 @@ def _build_clips(scene):
 
 
 def _labels(clip) -> dict:
-    return {m: _label(getattr(clip, m)) for m in NATURAL_MODES}
+    from ..motion_tensor.formats.naming import label_from_text
+    return {m: label_from_text(getattr(clip, m)) for m in NATURAL_MODES}
 
 
 def choose_clips(clips, repetitions: str) -> tuple[list, str]:

@@ -42,3 +42,12 @@ def test_new_takes_rank_after_the_clips_already_there():
 ])
 def test_other_names_are_the_style_with_the_rest_left_to_the_user(name, style):
     assert action_labels([name]) == [{"style": style}]
+
+
+def test_a_label_typed_as_text_is_the_models_own_else_a_number_or_the_text():
+    """The one text -> label conversion (Build's clip labels, Analyse's new cell, take order)."""
+    from motion_tensor.formats.naming import label_from_text
+    assert label_from_text(" 3 ") == 3 and label_from_text("bd") == "bd"
+    assert label_from_text("02", known=["01", "02"]) == "02"  # CMU subjects stay as written
+    assert label_from_text("2", known=[1, 2]) == 2 and label_from_text("3", known=[1, 2]) == 3
+    assert label_from_text("²") == "²"  # str.isdigit takes it; int() does not

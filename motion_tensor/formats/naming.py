@@ -25,7 +25,8 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-__all__ = ["parse_clip_name", "clip_labels", "action_labels", "fps_from_name", "asf_candidates"]
+__all__ = ["parse_clip_name", "clip_labels", "action_labels", "label_from_text", "fps_from_name",
+           "asf_candidates"]
 
 _HDM05 = re.compile(r"HDM_(?P<actor>[^_]+)_(?P<style>.+)_(?P<take>\d+)_(?P<fps>\d+)\Z")
 _CMU = re.compile(r"(?P<actor>\d+)_(?P<take>\d+)\Z")
@@ -54,6 +55,25 @@ def parse_clip_name(stem: str) -> dict:
         return {"dataset": "CMU", "actor": match["actor"], "style": None,
                 "take": int(match["take"])}
     return {}
+
+
+def label_from_text(text: str, known: Iterable = ()):
+    """The natural-mode label a text stands for (typed in a panel, stored on a clip).
+
+    The one of ``known`` (e.g. a model's labels of that mode) whose text it is,
+    else a whole number (a repetition) as an ``int``, else the text itself;
+    spaces around it do not count.
+
+    Examples
+    --------
+    >>> label_from_text(" 2 "), label_from_text("bd"), label_from_text("02", known=["01", "02"])
+    (2, 'bd', '02')
+    """
+    text = str(text).strip()
+    for value in known:
+        if str(value) == text:
+            return value
+    return int(text) if text.isascii() and text.isdigit() else text
 
 
 def fps_from_name(stem: str) -> float | None:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import MotionTensorError
+from ..formats.naming import label_from_text
 
 __all__ = ["TAKE_CHOICES", "TakeSelection", "choose_takes"]
 
@@ -38,8 +39,8 @@ TAKE_CHOICES = ("common", "all")
 
 def _take_key(value: Any):
     """Repetition order: numbers (and digit strings) numerically, then other labels as text."""
-    if isinstance(value, str) and value.strip().isdigit():
-        value = int(value)
+    if isinstance(value, str):
+        value = label_from_text(value)
     return (0, value, "") if isinstance(value, (int, float)) else (1, 0, str(value))
 
 
