@@ -5,7 +5,7 @@ takes of every actor, missing cells imputed): grabHighR + depositFloorR,
 hopBothLegs1hops + throwBasketball and hopBothLegs1hops + jogLeftCircle4StepsRstart,
 each built twice in the run: all clips warped onto one reference
 (``references="one"``, before) and the default (``"auto"``: styles whose median
-durations differ by more than 1.5x onto references of their own).  Per model:
+durations differ by more than 2x onto references of their own).  Per model:
 
 - the quality table of ``python -m motion_tensor quality`` (median and worst of
   :func:`motion_tensor.motion_quality` over the source clips at 30 Hz, the

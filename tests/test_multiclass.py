@@ -174,4 +174,4 @@ def test_reaching_motions_of_one_class_stay_on_one_reference(mocap_dir):
 def test_build_says_which_styles_got_references_of_their_own(tensor):
     from motion_tensor.tensor import build_report
     line = next(line for line in build_report(tensor) if "reference of its own" in line)
-    assert line.startswith(f"{HOP} (0.") and f"{JOG} (2." in line and "more than 1.5x apart" in line
+    assert line.startswith(f"{HOP} (0.") and f"{JOG} (2." in line and "more than 2x apart" in line

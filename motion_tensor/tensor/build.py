@@ -721,7 +721,7 @@ def build_report(tensor: MotionTensor) -> list[str]:
     ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``;
     ``"HDM_bd_hopBothLegs1hops_*: lwrist turned ~160° about the bone against the other clips; aligned"``;
     styles of different durations on references of their own: ``"hopBothLegs1hops (0.75 s), throwBasketball
-    (3.21 s): styles more than 1.5x apart in duration, each warped onto a reference of its own
+    (3.21 s): styles more than 2x apart in duration, each warped onto a reference of its own
     (HDM_bd_hopBothLegs1hops_001_120, HDM_bk_throwBasketball_005_120)"``.
     """
     lines = []

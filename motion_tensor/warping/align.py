@@ -253,8 +253,10 @@ def _blocks(features: np.ndarray, size: int, name: str, unit: bool) -> np.ndarra
 #: aligns on one reference, stay together; hopBothLegs1hops 0.78 s against jogLeftCircle4StepsRstart
 #: 2.02 s (2.59x) or throwBasketball 3.01 s (3.86x), and squat1Reps 1.61 s against lieDownFloor
 #: 5.59 s (3.47x), are split.  Single takes spread far more (grabHighR 1.42-3.83 s), so the medians
-#: decide, not the takes.
-DURATION_RATIO = 1.5
+#: decide, not the takes; and a few takes' medians spread too (two actors' grabHighR and
+#: depositFloorR takes: 2.08 and 3.17 s, 1.52x), so the factor sits between one class's spread and
+#: different classes' (2.59x and more).
+DURATION_RATIO = 2.0
 
 
 def duration_groups(durations: Mapping[Hashable, Sequence[float]],
