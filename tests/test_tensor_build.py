@@ -164,3 +164,16 @@ def test_clips_at_another_rate_than_the_references_are_resampled_to_it(mocap_dir
     with pytest.raises(MotionTensorError, match="resample first"):
         from motion_tensor.warping.align import align_motions
         align_motions([clips[0], keyed])
+
+
+def test_a_derived_tensor_changes_only_what_it_names(motions):
+    tensor = build_tensor(motions, align=None)
+    other = tensor.replace(fps=60.0)
+    assert other.fps == 60.0 and other.data is tensor.data and other.labels == tensor.labels
+    assert other.reference == tensor.reference and other.warp_times is tensor.warp_times
+    with pytest.raises(MotionTensorError, match="no field"):
+        tensor.replace(frames=3)
+    rest = tensor.subset(2, np.array([False, True]))   # repetition 2 only
+    assert rest.labels["repetition"] == [2] and rest.grid_shape == (3, 2, 1)
+    np.testing.assert_array_equal(rest.cell_data((1, 0, 0)), tensor.cell_data((1, 0, 1)))
+    assert rest.names[1, 0, 0] == tensor.names[1, 0, 1] and rest.warp_times.shape[-1] == 1

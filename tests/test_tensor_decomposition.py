@@ -6,7 +6,7 @@ import pytest
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.tensor.decomposition import (fold, full_ranks, hooi, hosvd, impute_missing,
                                                 mode_dot, mode_singular_values, multi_mode_dot,
-                                                truncated_hosvd_projection, unfold)
+                                                partial_hosvd, truncated_hosvd_projection, unfold)
 from tolerances import (EPS, eigen_residual_tolerance, full_rank_tolerance, orthonormality_tolerance,
                         product_tolerance, singular_vector_tolerance, truncation_tolerance)
 
@@ -134,6 +134,24 @@ def test_bad_ranks_are_rejected():
     with pytest.raises(MotionTensorError, match="one entry per mode"):
         hosvd(_random((4, 3)), ranks=(2,))
 
+
+
+def test_partial_hosvd_decomposes_only_its_modes():
+    """The factors of the modes named are HOSVD's (the left singular vectors of the array's unfoldings);
+    the other modes stay, so at full rank the core times the factors is the array again."""
+    a = _random((9, 8, 4, 3), 7)
+    core, factors = partial_hosvd(a, (2, 3), (2, None))
+    assert core.shape == (9, 8, 2, 3) and [f.shape for f in factors] == [(4, 2), (3, 3)]
+    for mode, f in zip((2, 3), factors):
+        u = np.linalg.svd(unfold(a, mode))[0][:, :f.shape[1]]
+        assert np.max(np.abs(np.abs(u.T @ f) - np.eye(f.shape[1]))) <= singular_vector_tolerance(unfold(a, mode),
+                                                                                               f.shape[1])
+    core, factors = partial_hosvd(a, (2, 3))
+    assert np.linalg.norm(multi_mode_dot(core, [None, None] + factors) - a) <= full_rank_tolerance(a)
+    with pytest.raises(MotionTensorError, match="rank"):
+        partial_hosvd(a, (2,), (5,))
+    with pytest.raises(MotionTensorError, match="distinct axes"):
+        partial_hosvd(a, (2, 2))
 
 @pytest.mark.parametrize("ranks", [(None, None, None, 1), (5, None, 2, 2), (3, 4, 1, 1)])
 def test_truncated_hosvd_projection_is_the_truncated_hosvd_reconstruction(ranks):

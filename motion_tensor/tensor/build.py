@@ -350,14 +350,42 @@ class MotionTensor:
         return [tuple(int(i) for i in idx) for idx in np.ndindex(*self.grid_shape)]
 
     @property
-    def reference_skeleton(self) -> Skeleton:
-        """The skeleton of the reference clip's cell (the first skeleton if its cell is unknown)."""
+    def reference_cell(self) -> tuple[int, ...] | None:
+        """Grid indices of the reference clip's cell; None when the tensor has no reference facts (hand-made)."""
         labels = self.reference.get("labels", {})
         try:
-            index = self.cell_index({m: labels[m] for m in self.natural_modes if m in labels})
-        except MotionTensorError:  # no reference facts (a hand-made tensor)
-            return self.skeletons[0]
-        return self.skeletons[self.cell_skeleton[index]]
+            return self.cell_index({m: labels[m] for m in self.natural_modes if m in labels})
+        except MotionTensorError:
+            return None
+
+    @property
+    def reference_skeleton(self) -> Skeleton:
+        """The skeleton of the reference clip's cell (the first skeleton if its cell is unknown)."""
+        index = self.reference_cell
+        return self.skeletons[0] if index is None else self.skeletons[self.cell_skeleton[index]]
+
+    def replace(self, **changes) -> "MotionTensor":
+        """A new tensor with some constructor arguments changed, the others this one's (as
+        :func:`dataclasses.replace`); arrays not changed are shared, not copied.
+
+        E.g. ``tensor.replace(data=extended, labels=..., observed=...)``.
+        """
+        unknown = sorted(set(changes) - set(_FIELDS))
+        if unknown:
+            raise MotionTensorError(f"MotionTensor.replace: no field(s) {unknown}; the fields are {_FIELDS}")
+        return MotionTensor(**{**{name: getattr(self, name) for name in _FIELDS}, **changes})
+
+    def subset(self, mode: int, keep: np.ndarray) -> "MotionTensor":
+        """The tensor with only the entries ``keep`` (a boolean mask) of natural mode ``mode`` (its index)."""
+        keep = np.asarray(keep, dtype=bool)
+        name = self.natural_modes[mode]
+        grid_axis = len(TECHNICAL_MODES[self.layout]) + mode
+        return self.replace(
+            data=np.compress(keep, self.data, axis=grid_axis),
+            labels={**self.labels, name: [v for v, k in zip(self.labels[name], keep) if k]},
+            cell_skeleton=np.compress(keep, self.cell_skeleton, axis=mode),
+            observed=np.compress(keep, self.observed, axis=mode), names=np.compress(keep, self.names, axis=mode),
+            warp_times=None if self.warp_times is None else np.compress(keep, self.warp_times, axis=mode + 1))
 
     def checked_skeleton(self, skeleton: Skeleton) -> Skeleton:
         """``skeleton`` if it has the joints, parents and channels of the tensor's clips, else an error."""
@@ -410,6 +438,11 @@ class MotionTensor:
         sizes = ", ".join(f"{m}={n}" for m, n in zip(self.modes, self.data.shape))
         return f"MotionTensor({sizes}; {self.representation}, {self.n_motions - int((~self.observed).sum())}" \
                f" recorded cells)"
+
+
+#: What :meth:`MotionTensor.replace` can change: the constructor's arguments.
+_FIELDS = ("data", "natural_modes", "labels", "skeletons", "cell_skeleton", "representation", "layout", "fps",
+           "observed", "reference", "names", "warp_times", "reference_motion", "group_references")
 
 
 def _named_features(features) -> bool:

@@ -67,7 +67,7 @@ from threadpoolctl import ThreadpoolController
 from ..errors import MotionTensorError
 
 __all__ = [
-    "unfold", "fold", "mode_dot", "multi_mode_dot", "full_ranks", "hosvd",
+    "unfold", "fold", "mode_dot", "multi_mode_dot", "full_ranks", "hosvd", "partial_hosvd",
     "mode_singular_values", "leading_left_singular_vectors", "hooi", "per_mode_mean_fill",
     "truncated_hosvd_projection", "impute_missing", "single_blas_thread",
 ]
@@ -382,6 +382,38 @@ def hosvd(array: np.ndarray, ranks: Sequence[int | None] | None = None
         core = np.ascontiguousarray(core[tuple(slice(r) for r in ranks)])
         factors = [np.ascontiguousarray(f[:, :r]) for f, r in zip(factors, ranks)]
     return core, factors
+
+
+@single_blas_thread()
+def partial_hosvd(array: np.ndarray, modes: Sequence[int], ranks: Sequence[int | None] | None = None
+                  ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Truncated HOSVD over some modes only (as tensorly's ``partial_tucker``): ``(core, factors)``.
+
+    ``factors`` holds, per mode of ``modes`` in their order, the leading left
+    singular vectors of the mode's unfolding of ``array`` (``ranks`` of them,
+    one entry per mode, None for the full rank); ``core`` is ``array``
+    projected on them in those modes, the other modes left as they are, so
+    ``multi_mode_dot(core, matrices)`` with those factors in their modes and
+    None elsewhere reproduces ``array`` at full ranks.  E.g. a tensor
+    already projected on fixed technical factors, decomposed over its small
+    natural modes (:func:`motion_tensor.analysis.add`).
+    """
+    array = np.asarray(array, dtype=float)
+    modes = [int(k) for k in modes]
+    if len(set(modes)) != len(modes) or any(not 0 <= k < array.ndim for k in modes):
+        raise MotionTensorError(f"partial HOSVD modes {modes} must be distinct axes of a {array.shape} array")
+    ranks = [None] * len(modes) if ranks is None else list(ranks)
+    if len(ranks) != len(modes):
+        raise MotionTensorError(f"partial HOSVD ranks {ranks} must give one entry per mode of {modes}")
+    every = [None] * array.ndim
+    for k, rank in zip(modes, ranks):
+        every[k] = rank
+    checked = _checked_ranks(array.shape, every)
+    factors = [leading_left_singular_vectors(unfold(array, k), checked[k])[0] for k in modes]
+    matrices: list[np.ndarray | None] = [None] * array.ndim
+    for k, factor in zip(modes, factors):
+        matrices[k] = factor
+    return multi_mode_dot(array, matrices, transpose=True), factors
 
 
 @single_blas_thread()
