@@ -31,7 +31,7 @@ import numpy as np
 from .errors import MotionTensorError
 from .rotations import euler_to_quat
 from .skeleton import Motion, Skeleton
-from .tensor.build import Representation
+from .tensor.representation import Representation
 
 __all__ = ["hdm05_like_skeleton", "synthetic_motions", "STYLES"]
 

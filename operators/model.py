@@ -192,7 +192,7 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
                                   + (f"; retargeted onto {reference}'s skeleton: {', '.join(retargeted)}"
                                      if retargeted else "")
                                   + f" in {time.perf_counter() - started:.2f} s; E_total {settings.e_total:.3f} deg"
-                                  + f"; warped on {tensor.reference['preparation']['features']} features"
+                                  + f"; warped on {tensor.preparation.features} features"
                                   + (f"; {changed} (listed in the Info log)" if changed else "")
                                   + f"; {action.name!r} on {target.name}")
         return change.result

@@ -13,7 +13,7 @@ from motion_tensor.analysis import (add, classification_checks, classify, confid
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.rotations import quat_angle
 from motion_tensor.synthetic import synthetic_motions
-from motion_tensor.tensor import MotionModel, build_tensor, e_mot, load_model
+from motion_tensor.tensor import MotionModel, Preparation, build_tensor, e_mot, load_model
 from motion_tensor.tensor.timing import TIMING_STRETCH, blended_timing, retime, source_frames
 from motion_tensor.tensor.metrics import per_frame_error
 from tolerances import EPS, angle_tolerance, full_rank_tolerance
@@ -101,8 +101,8 @@ def test_model_files_keep_the_warping_curves_and_old_ones_say_to_rebuild(synthet
     buffer.seek(0)
     loaded = load_model(buffer)
     np.testing.assert_array_equal(loaded.tensor.warp_times, synthetic_model.tensor.warp_times)
-    assert loaded.tensor.reference["preparation"] == {"align": None, "features": "full",
-                                                       "repair_glitches": True}  # new clips get repaired too
+    # new clips get repaired too
+    assert loaded.tensor.preparation == Preparation(align=None, features="full", repair_glitches=True)
     arrays = synthetic_model._arrays()
     del arrays["warp_times"]
     old = io.BytesIO()

@@ -367,3 +367,18 @@ def test_truncated_model_bytes_raise_a_model_file_error_naming_the_source(tmp_pa
         load_model(f)
     with open(tmp_path / "cut.npz", "r", encoding="latin-1") as f, pytest.raises(ModelFileError, match="binary"):
         load_model(f)
+
+
+def test_a_preparation_reads_back_from_what_model_files_store():
+    from motion_tensor.tensor import Preparation
+    warped = Preparation(align="dtw", features=("L:left_foot", "R:right_foot"), group_size=None, repair_glitches=True,
+                         references="auto")
+    assert warped.to_dict() == {"align": "dtw", "features": ["L:left_foot", "R:right_foot"], "group_size": None,
+                                "repair_glitches": True, "references": "auto"}
+    assert Preparation.from_dict(json.loads(json.dumps(warped.to_dict()))) == warped
+    # written before the group size, glitch repair and references per style were recorded: unit-scaled
+    # 3-vectors, nothing repaired, one reference
+    assert Preparation.from_dict({"align": "dtw", "features": "grabbing"}) == \
+        Preparation(align="dtw", features="grabbing", group_size=3, repair_glitches=False, references="one")
+    assert Preparation.from_dict({"align": None, "features": "full"}).to_dict() == \
+        {"align": None, "features": "full", "repair_glitches": False}

@@ -102,7 +102,7 @@ def tensor(hop_jog):
 
 def test_a_hop_and_a_jog_get_references_of_their_own(hop_jog, tensor):
     groups = tensor.reference["references"]["groups"]
-    assert tensor.reference["preparation"]["references"] == "auto"
+    assert tensor.preparation.references == "auto"
     assert [g["styles"] for g in groups] == [[HOP], [JOG]]
     assert groups[0]["name"] == hop_jog[0].name           # the given reference (the first clip)
     jogs = [m for m in hop_jog if m.labels["style"] == JOG]
@@ -165,7 +165,7 @@ def test_reaching_motions_of_one_class_stay_on_one_reference(mocap_dir):
     clips = [m for style in ("grabHighR", "depositFloorR") for m in load_many(folder / style)
              if m.labels["repetition"] <= 2 and m.labels["actor"] in ("bd", "dg")]
     auto = build_tensor(clips)
-    assert "references" not in auto.reference and auto.reference["preparation"]["references"] == "one"
+    assert "references" not in auto.reference and auto.preparation.references == "one"
     np.testing.assert_array_equal(auto.data, build_tensor(clips, references="one").data)
     split = build_tensor(clips, references="per_style")
     assert [g["styles"] for g in split.reference["references"]["groups"]] == [["grabHighR"], ["depositFloorR"]]

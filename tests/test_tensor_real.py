@@ -8,7 +8,7 @@ from motion_tensor import load_many
 from motion_tensor.physics.facing import up_rotation
 from motion_tensor.rotations import quat_apply, quat_multiply
 from motion_tensor.warping import align_motions
-from motion_tensor.tensor import MotionModel, build_tensor, load_model, pca_baseline
+from motion_tensor.tensor import MotionModel, Preparation, build_tensor, load_model, pca_baseline
 from motion_tensor.tensor.decomposition import per_mode_mean_fill, impute_missing
 from motion_tensor.tensor.metrics import _dof_matrix, e_mot
 from tolerances import (EPS, angle_tolerance, full_rank_tolerance, projection_tolerance,
@@ -44,9 +44,8 @@ def model(tensor):
 def test_real_tensor_shapes(grab, tensor):
     # "auto" for grabHighR: the right hand, warped on its unit-scaled 3-vectors (the default)
     # one style: one reference
-    assert tensor.reference["preparation"] == {"align": "dtw", "features": "grabbing",
-                                               "group_size": 3, "repair_glitches": True,
-                                               "references": "one"}
+    assert tensor.preparation == Preparation(align="dtw", features="grabbing", group_size=3, repair_glitches=True,
+                                             references="one")
     assert tensor.data.shape[1:] == (119, 5, 1, 3)
     assert tensor.labels["actor"] == ["bd", "bk", "dg", "mm", "tr"]
     assert 40 <= tensor.n_frames <= 120 and tensor.fps == 30.0
@@ -58,8 +57,8 @@ def test_unit_scaling_is_an_option_the_tensor_records(grab, tensor):
     clips = grab[:3]
     unit = build_tensor(clips, modes=("actor", "repetition"), group_size=3)
     raw = build_tensor(clips, modes=("actor", "repetition"), group_size=None)
-    assert unit.reference["preparation"]["group_size"] == 3
-    assert raw.reference["preparation"]["group_size"] is None
+    assert unit.preparation.group_size == 3
+    assert raw.preparation.group_size is None
     assert not np.array_equal(unit.warp_times, raw.warp_times)   # the option changes the warps
 
 

@@ -70,28 +70,25 @@ def prepared_clip(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict 
     """:func:`prepare_clip`'s data and times, and the root normalisation applied (None: none)."""
     name = motion.name or "<clip>"
     tensor.checked_skeleton(motion.skeleton)
-    preparation = tensor.reference.get("preparation")
-    if preparation is not None and preparation.get("repair_glitches"):
+    preparation = tensor.preparation
+    if preparation is not None and preparation.repair_glitches:
         from ..glitches import repair_glitches
         motion = repair_glitches(motion)
     if preparation is None:
         raise MotionTensorError(f"clip {name!r}: the model's tensor does not record how its clips "
                                 "were prepared (built before analysis existed); rebuild the model")
-    if preparation["align"] == "dtw":
+    if preparation.align == "dtw":
         reference, n_frames = _reference_for(tensor, motion)
-        if reference is None or preparation["features"] is None:
+        if reference is None or preparation.features is None:
             raise MotionTensorError(f"clip {name!r}: the model's tensor keeps no reference clip or "
                                     "named warping features to align new clips to; rebuild it "
                                     "with a feature spec (a preset name or a list of names)")
         from ..warping.align import align_motions
         clip = orientation_filter(motion)
         clip = at_rate(clip, reference.fps)
-        # Tensors from before the group size was recorded unit-scaled the features' 3-vectors.
-        warped = normalize_root(align_motions([clip], reference=reference,
-                                              features=preparation["features"],
-                                              group_size=preparation.get("group_size", 3),
-                                              n_frames=n_frames)[0])
-    elif preparation["align"] is None:
+        warped = normalize_root(align_motions([clip], reference=reference, features=preparation.features,
+                                              group_size=preparation.group_size, n_frames=n_frames)[0])
+    elif preparation.align is None:
         clip = warped = motion
     else:
         raise MotionTensorError(f"clip {name!r}: the model's clips were aligned by a custom "

@@ -569,11 +569,12 @@ def _table(header: list[str], rows: list[list], align: str | None = None) -> lis
     return lines + [""]
 
 
-def _warping_features(preparation: dict) -> str:
-    """The features a tensor was warped on and how their vectors were weighed."""
-    weighing = ("raw vectors (the paper's cosine)" if preparation["group_size"] is None
-                else f"unit-scaled {preparation['group_size']}-vectors")
-    return f"{preparation['features']}, {weighing}"
+def _warping_features(preparation) -> str:
+    """The features a tensor was warped on (its :class:`~motion_tensor.tensor.Preparation`) and how their
+    vectors were weighed."""
+    weighing = ("raw vectors (the paper's cosine)" if preparation.group_size is None
+                else f"unit-scaled {preparation.group_size}-vectors")
+    return f"{preparation.features}, {weighing}"
 
 
 def _paper_cells(paper: PaperRow | None) -> list[str]:
@@ -718,7 +719,7 @@ def write_report(data: str | Path, out: str | Path, progress: Callable[[str], No
                           for layout in ("data", "frame_dof")}
         tensor_rows.append([spec.title, " x ".join(f"{m} {n}" for m, n in zip(tensor.modes, tensor.data.shape)),
                             " x ".join(f"{m} {n}" for m, n in zip(data_tensor.modes, data_tensor.data.shape)),
-                            tensor.reference["name"], _warping_features(tensor.reference["preparation"]),
+                            tensor.reference["name"], _warping_features(tensor.preparation),
                             PAPER_TENSORS[{"walk": 1, "grab": 2}[spec.paper_class]].describe()
                             if spec.paper_class else "-", "; ".join(notes) or "-"])
         progress(f"  truncation tables for {spec.key}")

@@ -39,7 +39,8 @@ import numpy as np
 from ..errors import MotionTensorError
 from ..rotations import align_signs, quat_normalize
 from ..skeleton import Motion
-from .build import MotionTensor, Representation
+from .build import MotionTensor
+from .representation import Representation
 from .decomposition import leading_left_singular_vectors, single_blas_thread
 
 __all__ = [

@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import ModelFileError, MotionTensorError
 from ..files import atomic_write
 from ..skeleton import Motion, Skeleton
-from .build import TECHNICAL_MODES, MotionTensor
+from .motion_tensor import TECHNICAL_MODES, MotionTensor, Preparation
 from .decomposition import full_ranks, hooi, hosvd, multi_mode_dot, single_blas_thread
 from .metrics import memory_percent, tensor_rotation_errors
 from .timing import blended_timing, retime
@@ -347,13 +347,20 @@ class MotionModel:
             "modes": list(self.modes), "natural_modes": list(tensor.natural_modes),
             "labels": {m: [_json_safe(v) for v in tensor.labels[m]] for m in tensor.natural_modes},
             "layout": tensor.layout, "representation": tensor.representation,
-            "fps": tensor.fps, "reference": _json_safe(tensor.reference),
+            "fps": tensor.fps, "reference": _json_safe(_stored_reference(tensor)),
             "ranks": self.ranks, "method": self.method,
             "skeletons": [s.to_dict() for s in tensor.skeletons],
             "names": [str(n) for n in tensor.names.reshape(-1)],
         }
         arrays["metadata"] = np.frombuffer(json.dumps(metadata).encode("utf-8"), dtype=np.uint8)
         return arrays
+
+
+def _stored_reference(tensor: MotionTensor) -> dict:
+    """The reference facts as files store them: with the tensor's preparation as ``"preparation"``."""
+    if tensor.preparation is None:
+        return tensor.reference
+    return {**tensor.reference, "preparation": tensor.preparation.to_dict()}
 
 
 def _write_npz(file: BinaryIO, arrays: Mapping[str, np.ndarray]) -> None:
@@ -457,13 +464,16 @@ def _model_from_parts(metadata: dict, arrays: dict) -> MotionModel:
     group_references = {   # styles warped onto references of their own (files before them have none)
         group["name"]: _reference_motion(metadata, skeletons, arrays, group, f"group_reference_{k}_")
         for k, group in enumerate(metadata["reference"].get("references", {}).get("groups", []))}
+    reference = dict(metadata["reference"])
+    preparation = reference.pop("preparation", None)   # files written before analysis have none
     tensor = MotionTensor(
         arrays["data"], natural, metadata["labels"], skeletons, arrays["cell_skeleton"],
         metadata["representation"], metadata["layout"], fps=metadata["fps"],
-        observed=arrays["observed"], reference=metadata["reference"],
+        observed=arrays["observed"], reference=reference,
         names=np.array(metadata["names"], dtype=object).reshape(grid),
         warp_times=arrays.get("warp_times"), reference_motion=reference_motion,
-        group_references=group_references)
+        group_references=group_references,
+        preparation=None if preparation is None else Preparation.from_dict(preparation))
     modes = tuple(metadata["modes"])
     if modes != tensor.modes:
         raise ValueError(f"modes {modes} disagree with the layout's {tensor.modes}")
