@@ -108,7 +108,7 @@ def accuracy(clip_dir: Path) -> None:
 
 def timings(data: Path, repeats: int) -> None:
     from motion_tensor.__main__ import demo_motions
-    from motion_tensor.report import interleaved_times
+    from motion_tensor.stopwatch import interleaved_times
     from motion_tensor.analysis import add, leave_one_out_errors
     from motion_tensor.tensor import MotionModel, build_tensor
 

@@ -52,7 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from motion_tensor import hosvd, load_model  # noqa: E402  (the public core, from the repository root)
-from motion_tensor.report import run_times  # noqa: E402
+from motion_tensor.stopwatch import run_times  # noqa: E402
 
 DATA = Path(os.environ.get("MOTION_TENSOR_DATA", ROOT.parent / "shared" / "mocap"))
 SLIDER_TARGET_S = 0.030

@@ -62,7 +62,7 @@ from motion_tensor.physics.contacts import fix_foot_skate  # noqa: E402
 from motion_tensor.preprocess import resample  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
 from motion_tensor.quality import _flexion_signs, _hinge_axes, motion_quality  # noqa: E402
-from motion_tensor.report import run_times  # noqa: E402
+from motion_tensor.stopwatch import run_times  # noqa: E402
 from motion_tensor.tensor import build_tensor  # noqa: E402
 from motion_tensor.tensor.model import MotionModel  # noqa: E402
 from motion_tensor.tensor.timing import retime  # noqa: E402

@@ -40,7 +40,7 @@ from motion_tensor.formats import clip_paths  # noqa: E402
 from motion_tensor.formats.asf_amc.amc import (  # noqa: E402
     _frames_scan, _frames_uniform, _Layout, _read_header)
 from motion_tensor.formats.asf_amc.text import read_lines  # noqa: E402
-from motion_tensor.report import median_times  # noqa: E402
+from motion_tensor.stopwatch import median_times  # noqa: E402
 from motion_tensor.rotations import euler_to_quat, make_continuous, to_scipy  # noqa: E402
 
 LOAD_TARGET_S = 5.0

@@ -43,7 +43,7 @@ sys.path.insert(0, str(REPO_ROOT))
 
 import motion_tensor as mt  # noqa: E402  (the repository root is put on the path first)
 from motion_tensor.physics import FEATURE_PRESETS  # noqa: E402
-from motion_tensor.report import run_times  # noqa: E402
+from motion_tensor.stopwatch import run_times  # noqa: E402
 
 TARGET_MS = 30.0
 N_FRAMES = 3000

@@ -41,7 +41,7 @@ sys.path.insert(0, str(REPO_ROOT))
 
 from motion_tensor.formats import load  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
-from motion_tensor.report import run_times  # noqa: E402
+from motion_tensor.stopwatch import run_times  # noqa: E402
 from motion_tensor.physics.contacts import find_floor  # noqa: E402
 from motion_tensor.quality import motion_quality, toe_contacts  # noqa: E402
 from motion_tensor.retarget import bone_map, floor_on_target, leg_length, retarget  # noqa: E402

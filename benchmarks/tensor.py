@@ -47,7 +47,7 @@ def main() -> int:
     import numpy as np
     sys.path.insert(0, str(REPO_ROOT))
     from motion_tensor import MotionModel, build_tensor, hosvd, synthetic_motions
-    from motion_tensor.report import interleaved_times, median_times, run_times
+    from motion_tensor.stopwatch import interleaved_times, median_times, run_times
     from motion_tensor.tensor.decomposition import multi_mode_dot
     try:
         import tensorly
