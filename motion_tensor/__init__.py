@@ -16,7 +16,7 @@ from .formats import (
     read_asf, skeleton_file_filter,
 )
 from .warping import align_motions, cost_matrix, dtw_path, multiscale_dtw_path, warp_to_reference
-from .preprocess import (Glitch, find_glitches, normalize_root, orientation_filter, preprocess, repair_glitches,
+from .preprocess import (Glitch, Timing, find_glitches, normalize_root, orientation_filter, preprocess, repair_glitches,
                          resample)
 from .glitches import repair_report
 from .physics import (

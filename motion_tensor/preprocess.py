@@ -33,6 +33,7 @@ True
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
@@ -47,7 +48,7 @@ from .skeleton import Motion
 from .glitches import Glitch, find_glitches, repair_glitches
 
 __all__ = ["orientation_filter", "normalize_root", "resample", "at_rate", "preprocess", "Glitch",
-           "find_glitches", "repair_glitches"]
+           "find_glitches", "repair_glitches", "Timing"]
 
 #: The binomial mask Lee & Shin (2002) use as their example.
 DEFAULT_MASK = (1, 4, 6, 4, 1)
@@ -188,20 +189,43 @@ def normalize_root(motion: Motion, min_travel: float = MIN_TRAVEL,
 # ---------------------------------------------------------------------------
 # Resampling
 
+@dataclass(frozen=True, eq=False)
+class Timing:
+    """A retimed motion's ``metadata["timing"]``: how long it lasts and which frame of its source each
+    of its frames plays (:func:`motion_tensor.tensor.timing.retime`).
+
+    Attributes
+    ----------
+    duration : float
+        Seconds, the end of the time curve it was played on.
+    frame_positions : ndarray, shape ``(F,)``
+        Per frame, the (fractional) frame of the source it plays.
+    """
+
+    duration: float
+    frame_positions: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "duration", float(self.duration))
+        object.__setattr__(self, "frame_positions", np.asarray(self.frame_positions, dtype=float))
+
+    def sampled_at(self, positions: np.ndarray) -> "Timing":
+        """The timing of the motion sampled at its fractional frames ``positions``: their source frames."""
+        return Timing(self.duration, np.interp(positions, np.arange(len(self.frame_positions)),
+                                               self.frame_positions))
+
+
 def _sample_at(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     """The motion at fractional frame positions ``times`` (slerp / linear), as a clip at ``fps``.
 
-    A retimed motion's ``metadata["timing"]["frame_positions"]`` (which frame of its source each
-    frame plays, :func:`motion_tensor.analysis.retime`) are composed: the new frames play theirs
-    at ``times``.
+    A retimed motion's :class:`Timing` (which frame of its source each frame plays,
+    :func:`motion_tensor.tensor.timing.retime`) is composed: the new frames play theirs at ``times``.
     """
     last = motion.n_frames - 1
     times = np.clip(times, 0.0, last)
     metadata = dict(motion.metadata)
     if "timing" in metadata:
-        timing = metadata["timing"]
-        metadata["timing"] = {**timing, "frame_positions": np.interp(
-            times, np.arange(motion.n_frames), np.asarray(timing["frame_positions"], dtype=float))}
+        metadata["timing"] = metadata["timing"].sampled_at(times)
     k = np.minimum(np.floor(times).astype(np.int64), max(last - 1, 0))
     nxt = np.minimum(k + 1, last)
     frac = times - k

@@ -53,6 +53,7 @@ from ..motion_tensor.rotations import (
     euler_to_quat, make_continuous, matrix_to_quat, quat_conjugate, quat_multiply, quat_normalize, quat_to_euler,
     quat_to_matrix,
 )
+from ..motion_tensor.preprocess import Timing
 from ..motion_tensor.skeleton import Motion, Skeleton
 
 __all__ = [
@@ -452,8 +453,7 @@ def _store_timing(action, motion: Motion) -> None:
     :func:`motion_from_action` knows which source frame each key plays (e.g. a timing blend's contacts)."""
     timing = motion.metadata.get("timing")
     if timing is not None:
-        action[TIMING_PROPERTY] = {"duration": float(timing["duration"]),
-                                   "frame_positions": np.asarray(timing["frame_positions"], dtype=float).tolist()}
+        action[TIMING_PROPERTY] = {"duration": timing.duration, "frame_positions": timing.frame_positions.tolist()}
     elif TIMING_PROPERTY in action:
         del action[TIMING_PROPERTY]
 
@@ -677,8 +677,7 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
     timing = action.get(TIMING_PROPERTY)
     metadata = {}
     if timing is not None and len(timing["frame_positions"]) == n_frames:  # not when the keys were edited
-        metadata["timing"] = {"duration": float(timing["duration"]),
-                              "frame_positions": np.array(timing["frame_positions"], dtype=float)}
+        metadata["timing"] = Timing(timing["duration"], np.array(timing["frame_positions"], dtype=float))
     return Motion(skeleton, fps=fps, root_translation=root_translation, rotations=local,
                   name=name or action.name, offsets=offsets, metadata=metadata)
 

@@ -82,7 +82,7 @@ def test_a_resampled_motion_knows_which_source_frames_it_plays():
     assert len(source_frames(slow_24, clip.fps)) == slow_24.n_frames
     np.testing.assert_allclose(source_frames(slow_24, clip.fps), np.arange(slow_24.n_frames) * clip.fps / 48,
                                atol=1e-12)
-    np.testing.assert_array_equal(source_frames(slow, clip.fps), slow.metadata["timing"]["frame_positions"])
+    np.testing.assert_array_equal(source_frames(slow, clip.fps), slow.metadata["timing"].frame_positions)
 
 
 def test_a_timing_blend_that_only_runs_backwards_takes_its_weights_sizes(synthetic_model):

@@ -80,7 +80,7 @@ def confidence(model, weights: Mapping | None = None, errors: np.ndarray | None 
 
     ``frame_positions`` gives the estimate at fractional model frames
     instead (linear between them), e.g. a timing blend's own frames
-    (``synthesize(weights, timing=True).metadata["timing"]["frame_positions"]``).
+    (``synthesize(weights, timing=True).metadata["timing"].frame_positions``).
     """
     errors = leave_one_out_errors(model) if errors is None else errors
     rows = model._weight_rows(weights or {})

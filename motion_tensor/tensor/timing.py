@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import MotionTensorError
-from ..preprocess import _sample_at
+from ..preprocess import Timing, _sample_at
 from ..skeleton import Motion
 
 __all__ = ["TIMING_STRETCH", "source_times", "blended_timing", "retime", "source_frames"]
@@ -110,8 +110,9 @@ def retime(motion: Motion, times: np.ndarray, fps: float | None = None) -> Motio
 
     Sampled at ``fps`` (default the motion's rate) over ``[0, times[-1]]``
     (slerp between frames, as :func:`~motion_tensor.preprocess.resample`),
-    so the result lasts ``times[-1]`` seconds; ``metadata["timing"]`` holds
-    the duration and each new frame's (fractional) frame of ``motion``.
+    so the result lasts ``times[-1]`` seconds; ``metadata["timing"]`` (a
+    :class:`~motion_tensor.preprocess.Timing`) holds the duration and each
+    new frame's (fractional) frame of ``motion``.
     """
     times = np.asarray(times, dtype=float)
     if times.shape != (motion.n_frames,) or not np.all(np.isfinite(times)) or np.any(np.diff(times) < 0):
@@ -126,7 +127,7 @@ def retime(motion: Motion, times: np.ndarray, fps: float | None = None) -> Motio
     rising = np.r_[True, np.diff(times) > 0]   # a held stretch maps to its first frame
     positions = np.interp(clock, times[rising], np.flatnonzero(rising).astype(float))
     result = _sample_at(motion, positions, fps)
-    result.metadata["timing"] = {"duration": float(times[-1]), "frame_positions": positions}
+    result.metadata["timing"] = Timing(float(times[-1]), positions)
     return result
 
 
@@ -134,11 +135,11 @@ def source_frames(motion: Motion, fps: float) -> np.ndarray:
     """Which (fractional) frame of its source, a clip at ``fps`` (e.g. the model's synthesis), each frame
     of ``motion`` plays: ``(F,)``.
 
-    A retimed motion's ``metadata["timing"]["frame_positions"]`` (:func:`retime`; resampling composes
+    A retimed motion's ``metadata["timing"].frame_positions`` (:func:`retime`; resampling composes
     them), else each frame's time in frames at ``fps`` (a motion resampled from the source, or the
     source itself).
     """
     timing = motion.metadata.get("timing")
     if timing is not None:
-        return np.asarray(timing["frame_positions"], dtype=float)
+        return timing.frame_positions
     return np.arange(motion.n_frames) * (float(fps) / motion.fps)

@@ -132,7 +132,7 @@ def test_live_sliders_rewrite_the_estimated_error_in_place(scene, store, bridge,
                                            timing=blend_timing)
         timing = expected_motion.metadata.get("timing")
         expected = confidence(model, weights, store.leave_one_out_errors(scene, model),
-                              frame_positions=timing["frame_positions"] if timing else None)
+                              frame_positions=timing.frame_positions if timing else None)
         keyed = np.array([p.co for p in curve.keyframe_points])
         np.testing.assert_array_equal(keyed[:, 0], 1 + np.arange(expected_motion.n_frames))
         np.testing.assert_allclose(keyed[:, 1], expected, rtol=1e-6)   # float32 keys

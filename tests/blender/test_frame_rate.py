@@ -273,7 +273,7 @@ def played_model_frames(motion, n_keys: int) -> np.ndarray:
     at_model_rate = np.arange(n_keys) * 30 / 24
     timing = motion.metadata.get("timing")
     return at_model_rate if timing is None else np.interp(at_model_rate, np.arange(motion.n_frames),
-                                                          timing["frame_positions"])
+                                                          timing.frame_positions)
 
 
 def keyed_values(bridge, action, data_path: str) -> np.ndarray:
