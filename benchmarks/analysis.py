@@ -97,7 +97,7 @@ def accuracy(clip_dir: Path) -> None:
     durations = tensor.warp_times[-1]
     for share in (0.0, 0.5, 1.0):
         weights = {"style": {tensor.labels["style"][0]: share, tensor.labels["style"][1]: 1.0 - share}}
-        rows = model._weight_rows(weights)
+        rows = model.weight_rows(weights)
         cell_weights = np.einsum("i,j,k->ijk", *rows)
         expected = float((cell_weights * durations).sum() / cell_weights.sum())
         blend = model.synthesize(weights, timing=True)

@@ -120,7 +120,7 @@ def timing_deviations(tensor, model) -> list[tuple[str, float]]:
     blends += [{"actor": {a: 0.5, b: 0.5}} for a, b in combinations(actors, 2)]
     found = []
     for weights in blends:
-        rows = model._weight_rows(weights)
+        rows = model.weight_rows(weights)
         cell_weights = rows[0]
         for row in rows[1:]:
             cell_weights = np.multiply.outer(cell_weights, row)

@@ -152,7 +152,9 @@ def synthesis_contacts(scene, motion, action=None):
         _contacts.clear()
         _contacts[key] = cell_contacts(model.tensor)
     weights = motion.metadata.get("weights")
-    if weights is None:
+    if weights is not None:
+        weights = model.weight_rows(weights)
+    else:
         weights = _recorded_weights(action, model.tensor)
     if weights is None:
         rows = {}

@@ -89,7 +89,7 @@ def test_a_timing_blend_that_only_runs_backwards_takes_its_weights_sizes(synthet
     tensor = copy.copy(synthetic_model.tensor)
     tensor.warp_times = synthetic_model.tensor.warp_times.copy()
     tensor.warp_times[:, :, 1] *= 2.0   # the second style twice as slow as the first
-    rows = synthetic_model._weight_rows({"style": [0.5, -0.4998]})   # total 2e-4: 0.5 t - 0.9996 t
+    rows = synthetic_model.weight_rows({"style": [0.5, -0.4998]})   # total 2e-4: 0.5 t - 0.9996 t
     curve = blended_timing(tensor, rows)
     np.testing.assert_array_equal(curve, blended_timing(tensor, [np.abs(row) for row in rows]))
     assert curve[-1] > 0 and np.all(np.diff(curve) >= 0)
@@ -257,7 +257,7 @@ def test_a_transfer_has_the_clips_rate_and_compares_with_it_as_at_the_tensors(mo
 ])
 def test_timing_blends_last_the_weighted_mean_duration(model, weights):
     tensor = model.tensor
-    rows = model._weight_rows(weights)
+    rows = model.weight_rows(weights)
     cell_weights = np.einsum("i,j,k->ijk", *rows)
     durations = tensor.warp_times[-1]
     expected = float((cell_weights * durations).sum() / cell_weights.sum())
@@ -273,7 +273,7 @@ def test_timing_of_nearly_cancelling_weights_stays_within_the_recordings_stretch
     tensor = model.tensor
     durations = (tensor.warp_times[-1] - tensor.warp_times[0]).ravel()
     for depositing in (-0.4998, -0.499, -0.49):  # totals of 2e-4 .. 1e-2: a tiny divisor
-        rows = model._weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": depositing}})
+        rows = model.weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": depositing}})
         curve = blended_timing(tensor, rows)
         assert durations.min() / TIMING_STRETCH <= curve[-1] <= durations.max() * TIMING_STRETCH
         assert np.all(np.diff(curve) >= 0)
@@ -281,15 +281,15 @@ def test_timing_of_nearly_cancelling_weights_stays_within_the_recordings_stretch
 
 def test_timing_of_cancelling_weights_is_their_sizes_blend(model):
     tensor = model.tensor
-    cancelling = model._weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": -0.5}})
-    sizes = model._weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": 0.5}})
+    cancelling = model.weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": -0.5}})
+    sizes = model.weight_rows({"style": {"grabHighR": 0.5, "depositFloorR": 0.5}})
     assert np.einsum("i,j,k->ijk", *cancelling).sum() == 0.0
     np.testing.assert_array_equal(blended_timing(tensor, cancelling), blended_timing(tensor, sizes))
     blend = model.synthesize({"style": {"grabHighR": 0.5, "depositFloorR": -0.5}}, timing=True)
     assert blend.n_frames == model.synthesize({"style": {"grabHighR": 0.5, "depositFloorR": 0.5}},
                                               timing=True).n_frames
     with pytest.raises(MotionTensorError, match="every cell weight is 0"):
-        blended_timing(tensor, model._weight_rows({"style": {"grabHighR": 0.0, "depositFloorR": 0.0}}))
+        blended_timing(tensor, model.weight_rows({"style": {"grabHighR": 0.0, "depositFloorR": 0.0}}))
 
 
 # -- confidence and fold-in (§4, §5) ------------------------------------------------

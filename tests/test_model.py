@@ -382,3 +382,15 @@ def test_a_preparation_reads_back_from_what_model_files_store():
         Preparation(align="dtw", features="grabbing", group_size=3, repair_glitches=False, references="one")
     assert Preparation.from_dict({"align": None, "features": "full"}).to_dict() == \
         {"align": None, "features": "full", "repair_glitches": False}
+
+
+def test_weights_take_one_form_in_and_out_of_a_synthesis(tensor):
+    model = MotionModel(tensor)
+    given = {"actor": {tensor.labels["actor"][0]: 0.25, tensor.labels["actor"][1]: 0.75}}
+    weights = model.synthesize(given).metadata["weights"]   # every mode, every label, modes left out at their mean
+    assert list(weights) == list(tensor.natural_modes)
+    assert weights["actor"] == {label: given["actor"].get(label, 0.0) for label in tensor.labels["actor"]}
+    assert all(len(weights[m]) == len(tensor.labels[m]) for m in tensor.natural_modes)
+    for row, again in zip(model.weight_rows(given), model.weight_rows(weights)):
+        np.testing.assert_array_equal(row, again)
+    np.testing.assert_array_equal(model.synthesize(weights).rotations, model.synthesize(given).rotations)

@@ -166,7 +166,7 @@ def synthesis_tolerance(model, weights=None, *, cell=None) -> np.ndarray:
     tensor = model.tensor
     if cell is not None:
         weights = {m: {v: 1.0} for m, v in tensor.cell_labels(tensor.cell_index(cell)).items()}
-    rows = model._weight_rows(weights or {})
+    rows = model.weight_rows(weights or {})
     coefficients = [np.abs(w) @ np.abs(u) for w, u in zip(rows, model._natural)]
     kron = coefficients[0]
     for row in coefficients[1:]:

@@ -124,5 +124,4 @@ def project(model, motion: Motion, method: str = "joint") -> dict[str, dict]:
     """
     data, _ = prepare_clip(model.tensor, motion)
     rows = projected_weights(model, data, method)
-    return {m: {label: float(w) for label, w in zip(model.tensor.labels[m], row)}
-            for m, row in zip(model.tensor.natural_modes, rows)}
+    return model.weights_by_label(rows)

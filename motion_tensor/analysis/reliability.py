@@ -83,7 +83,7 @@ def confidence(model, weights: Mapping | None = None, errors: np.ndarray | None 
     (``synthesize(weights, timing=True).metadata["timing"].frame_positions``).
     """
     errors = leave_one_out_errors(model) if errors is None else errors
-    rows = model._weight_rows(weights or {})
+    rows = model.weight_rows(weights or {})
     cell_weights = np.abs(rows[0])
     for row in rows[1:]:
         cell_weights = np.multiply.outer(cell_weights, np.abs(row))

@@ -58,8 +58,7 @@ def transfer(model, motion: Motion, weights: Mapping, as_clip: bool = True,
     combined = {m: weights[m] if m in weights else row for m, row in zip(tensor.natural_modes, rows)}
     result = model.synthesize(combined, name=f"{motion.name or 'clip'}_transfer",
                               skeleton=motion.skeleton)
-    result.metadata["transfer"] = {"source": motion.name, "weights": {
-        m: [float(x) for x in row] for m, row in zip(tensor.natural_modes, rows)}}
+    result.metadata["transfer"] = {"source": motion.name, "weights": model.weights_by_label(rows)}
     if not as_clip:
         return result
     placed = result if placement is None else _placed(result, placement)

@@ -729,7 +729,7 @@ def blended_contacts(contacts: np.ndarray,
         :func:`cell_contacts` of the tensor.
     weights : mapping or sequence
         One weight row per natural mode, in the tensor's mode order: a synthesized
-        motion's ``metadata["weights"]``, or one-hot rows for a reconstructed cell.
+        motion's ``model.weight_rows(motion.metadata["weights"])``, or one-hot rows for a reconstructed cell.
 
     Returns
     -------

@@ -167,8 +167,12 @@ class MotionModel:
         self._basis = np.ascontiguousarray(basis.reshape(-1, int(np.prod(self.core.shape[technical:]))))
         self._natural = [self.factors[m] for m in self.tensor.natural_modes]
 
-    def _weight_rows(self, weights: Mapping) -> list[np.ndarray]:
-        """Per natural mode, the weight vector over its entries (mean weights where left out)."""
+    def weight_rows(self, weights: Mapping) -> list[np.ndarray]:
+        """Per natural mode, the weight vector over its entries (mean weights where left out).
+
+        ``weights`` as :meth:`synthesize` takes them: mode -> ``{label: weight}``
+        (labels not named get 0) or one weight per entry.
+        """
         unknown = set(weights) - set(self.tensor.natural_modes)
         if unknown:
             raise MotionTensorError(f"weights name modes {sorted(unknown)}; the natural modes are "
@@ -196,6 +200,13 @@ class MotionModel:
             rows.append(row)
         return rows
 
+    def weights_by_label(self, rows: Sequence[np.ndarray]) -> dict[str, dict]:
+        """``{mode: {label: weight}}`` of weight rows (one per natural mode): the one form weights take
+        outside the model (:meth:`synthesize`'s input and its motion's ``metadata["weights"]``,
+        :func:`motion_tensor.analysis.project`'s result, the JSON Blender keeps on an Action)."""
+        return {m: {label: float(w) for label, w in zip(self.tensor.labels[m], row)}
+                for m, row in zip(self.tensor.natural_modes, rows)}
+
     def _combine(self, coefficient_rows: Sequence[np.ndarray]) -> np.ndarray:
         kron = coefficient_rows[0]
         for row in coefficient_rows[1:]:
@@ -212,7 +223,7 @@ class MotionModel:
         Linear in each mode's weights (multilinear overall): this is the
         model's raw output before quaternions are renormalised.
         """
-        rows = self._weight_rows(weights or {})
+        rows = self.weight_rows(weights or {})
         return self._combine([w @ u for w, u in zip(rows, self._natural)])
 
     def reconstruct_data(self, cell) -> np.ndarray:
@@ -266,7 +277,7 @@ class MotionModel:
             Quaternions renormalised, root translation synthesised too.
         """
         weights = dict(weights or {})
-        rows = self._weight_rows(weights)
+        rows = self.weight_rows(weights)
         index = tuple(int(np.argmax(np.abs(w))) for w in rows)
         if skeleton is None:
             skeleton = self.tensor.skeletons[self.tensor.cell_skeleton[index]]
@@ -276,7 +287,7 @@ class MotionModel:
                   if m in weights}
         motion = self.tensor.to_motion(data, skeleton, name=name, labels=labels, metadata={
             "model": "synthesis", "ranks": self.ranks, "method": self.method,
-            "weights": {m: [float(x) for x in w] for m, w in zip(self.tensor.natural_modes, rows)}})
+            "weights": self.weights_by_label(rows)})
         if not timing:
             return motion
         return retime(motion, blended_timing(self.tensor, rows))

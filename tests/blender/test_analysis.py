@@ -73,7 +73,7 @@ def test_blend_timing_lasts_the_weighted_mean_and_can_be_switched_off(scene, sto
     weights = {"style": {"grabHighR": 0.5, "depositFloorR": 0.5}}
     assert bpy.ops.motion_tensor.synthesize(weights='{"style": [0.5, 0.5]}') == {'FINISHED'}
     model = store.working_model(scene)
-    rows = model._weight_rows(weights)
+    rows = model.weight_rows(weights)
     cell_weights = np.einsum("i,j,k->ijk", *rows)
     expected = float((cell_weights * model.tensor.warp_times[-1]).sum() / cell_weights.sum())
     keyed = bridge.motion_from_action(settings.target)
