@@ -143,9 +143,9 @@ def interleaved_best(runs: dict, repeats: int) -> dict:
 #: The import's phases and the function whose cumulative profile time each is; F-curve
 #: writing is write_action's time without its key values.
 PHASES = (("parse", "formats/bvh/read.py", "read_bvh"),
-          ("armature", "operators/bridge.py", "create_armature"),
-          ("key values", "operators/bridge.py", "_curve_values"),
-          ("F-curves", "operators/bridge.py", "write_action"))
+          ("armature", "operators/bridge/armature.py", "create_armature"),
+          ("key values", "operators/bridge/clip_actions.py", "_curve_values"),
+          ("F-curves", "operators/bridge/clip_actions.py", "write_action"))
 
 
 def time_breakdown(run, show_top: bool) -> str:

@@ -138,7 +138,7 @@ def bench_hosvd_after_slider() -> float:
 def bench_live_retarget(package) -> float:
     """Median time the live path spends keying the retarget target per slider change (64 frames)."""
     import addon_utils
-    retarget = package.operators.retarget
+    names = package.operators.names
     scene = bpy.context.scene
     settings = scene.motion_tensor
     settings.n_frames = RETARGET_FRAMES
@@ -152,7 +152,8 @@ def bench_live_retarget(package) -> float:
     bpy.ops.motion_tensor.retarget(source=synthesis_target.name, target=rig.name)
     slider = style_slider(settings)
     values = iter(np.linspace(-0.5, 1.5, 10_000))
-    follow = retarget.follow_synthesis
+    synthesis = package.operators.work.synthesis
+    follow = synthesis.follow_synthesis
     spent, spent_cpu = [], []
 
     def timed_follow(scene_, motion):
@@ -166,10 +167,10 @@ def bench_live_retarget(package) -> float:
         slider.weight = next(values)
 
     settings.live = True
-    package.operators.synthesis.follow_synthesis = timed_follow
+    synthesis.follow_synthesis = timed_follow
     try:
         with_rig, _, _ = median_time(move_slider, 50)
-        assert rig.animation_data.action.get(retarget.LIVE_RETARGET_PROPERTY) == rig.name
+        assert rig.animation_data.action.get(names.LIVE_RETARGET_PROPERTY) == rig.name
         keyed, keyed_cpu = float(np.median(spent[1:])), float(np.median(spent_cpu[1:]))
         settings.retarget.fix_feet = False
         spent.clear()
@@ -180,7 +181,7 @@ def bench_live_retarget(package) -> float:
         settings.retarget.target = None
         alone, _, _ = median_time(move_slider, 50)
     finally:
-        package.operators.synthesis.follow_synthesis = follow
+        synthesis.follow_synthesis = follow
         settings.live = False
         settings.blend_timing = blend_timing
     verdict = "ok" if keyed <= RETARGET_TARGET_S else "SLOW"
@@ -195,7 +196,7 @@ def bench_live_retarget(package) -> float:
 def bench_slider(package, n_frames: int) -> float:
     """Median time of one slider change with Live on, for a model of ``n_frames`` frames."""
     store = package.operators.packed_model
-    synthesis = package.operators.synthesis
+    synthesis = package.operators.work.synthesis
     bridge = package.operators.bridge
     scene = bpy.context.scene
     settings = scene.motion_tensor

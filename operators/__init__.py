@@ -1,20 +1,24 @@
 """Blender operators of MotionTensor, one module per user task, and the scene state they share.
 
-Imports point one way: :mod:`.packed_model` (the model in the .blend) and
-:mod:`.scene_change` (all or nothing) at the bottom, then :mod:`.render`,
-:mod:`.retarget` (the user's rig, followed by the live path), :mod:`.synthesis`, :mod:`.state` (the PropertyGroups), and the task modules
-:mod:`.clips`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`, :mod:`.compare`, :mod:`.rating` on top.  :mod:`.bridge` is the
-one converter between core Motions and armatures/Actions.
+The operator modules (:mod:`.clips`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`,
+:mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retarget.operators`)
+import only ``bpy``, :mod:`.names`, :mod:`.state` and :mod:`.scene_change`; each ``execute``
+imports the module that does its work (:mod:`.work`, :mod:`.retarget`) when it runs, as
+io_anim_bvh does, so registering imports no core.  Below the work: :mod:`.bridge` (the one
+converter between core Motions and armatures/Actions), :mod:`.render`, :mod:`.packed_model` (the
+model in the .blend) and :mod:`.scene_change` (all or nothing); :mod:`.names` at the bottom.
 """
 
-from . import analysis, clip_list, clips, compare, features, model, packed_model, rating, retarget, state, synthesis
+import bpy
+
+from . import analysis, clip_list, clips, compare, features, model, packed_model, rating, state, synthesis
+from .retarget import operators as retarget_operators
 
 classes = (state.classes + clips.classes + clip_list.classes + features.classes + model.classes + synthesis.classes
-           + compare.classes + rating.classes + retarget.classes + analysis.classes)
+           + compare.classes + rating.classes + retarget_operators.classes + analysis.classes)
 
 
 def register():
-    import bpy
     for cls in classes:
         bpy.utils.register_class(cls)
     state.register()
@@ -23,7 +27,6 @@ def register():
 
 
 def unregister():
-    import bpy
     clips.unregister()
     packed_model.unregister()
     state.unregister()

@@ -1,91 +1,11 @@
-"""Analysis: a clip projected into the model and classified, style transfer, the synthesis' reliability.
-
-Analyse Clip projects the active clip into the scene's model
-(:func:`motion_tensor.analysis.project` and ``classify``) and stores, per
-natural mode, how much of each label it is (``scene.motion_tensor.analysis``,
-drawn as bars) and the nearest label with how far to trust it: of the model's
-own takes left out and classified with as close a call, how many came out right
-(:func:`motion_tensor.analysis.classification_checks`, once per model and
-ranks); the repetition is "not in the model", a new clip being a new take.  Transfer Style
-keeps the clip's own projected weights for the modes not replaced and takes
-the sliders' weights for the ones named (style by default), with the clip's
-own timing, as a new Action on the clip's armature keyed at the scene's rate.  Add to Model folds the
-active clip into the model in its labels' cell without a rebuild
-(:func:`motion_tensor.analysis.add`).  Every synthesis on the target keys
-its estimated error per frame (degrees) as the target's custom property
-:data:`~.synthesis.CONFIDENCE_PROPERTY` (:mod:`.synthesis`), so the Graph
-Editor shows where the synthesis is least reliable; Show Confidence keys it
-for the sliders' weights on the Action the target shows and reports it.
-"""
-
-from __future__ import annotations
+"""Analysis: Analyse Clip (projected into the model and classified), Transfer Style, Show Confidence,
+Add to Model.  Each ``execute`` runs :mod:`.work.analysis` (imported when it runs)."""
 
 import bpy
 from bpy.props import StringProperty
 
-from .packed_model import (NATURAL_MODES, NeedsModel, scene_model, show_model, sparse_keys_warning, store_model,
-                           working_model)
 from .scene_change import SceneChange
-from .synthesis import (CONFIDENCE_PROPERTY, ensure_target, estimated_error, key_estimated_error, show_result,
-                        synthesis_at_scene_rate, weights_of)
-
-
-def active_clip(scene):
-    """The scene clip the Clips list has active."""
-    settings = scene.motion_tensor
-    if not 0 <= settings.active_clip_index < len(settings.clips):
-        raise LookupError(f"no active clip: the Clips list has {len(settings.clips)} clips")
-    clip = settings.clips[settings.active_clip_index]
-    if clip.armature is None or clip.action is None:
-        raise LookupError(f"clip {clip.name!r} has no armature or Action to read")
-    return clip
-
-
-def clip_motion(clip):
-    from . import bridge
-    return bridge.motion_from_action(clip.armature, clip.action, name=clip.name)
-
-
-#: (model hash, ranks) -> the model's classification checks, made by the first Analyse Clip.
-_checks: dict[tuple, object] = {}
-
-
-def classification_checks(scene, model):
-    """:func:`motion_tensor.analysis.classification_checks` of the scene's ``model``, cached."""
-    from ..motion_tensor.analysis import classification_checks as computed
-    key = (scene.motion_tensor.model_hash, tuple(sorted(model.ranks.items())))
-    if key not in _checks:
-        if len(_checks) > 32:  # as the working models: ranks change while dragging
-            _checks.clear()
-        _checks[key] = computed(model)
-    return _checks[key]
-
-
-def described_labels(model, found, checks) -> str:
-    """Analyse Clip's line: per mode the nearest label and how often the model's own left-out takes
-    with as close a call were named right; "not in the model" for the repetition."""
-    parts = []
-    for mode in model.tensor.natural_modes:
-        if mode in found.not_in_model:
-            parts.append(f"{mode}: not in the model (a new clip is a new take)")
-            continue
-        label, checked = found[mode], found.checked.get(mode)
-        if len(model.tensor.labels[mode]) == 1:
-            how = f"the model's only {mode}"
-        elif checked is not None:
-            how = f"{checked[0]} of {checked[1]} left-out takes this close were right"
-        elif len(checks.margins.get(mode, ())):
-            how = "a closer call than any left-out take: unchecked"
-        else:
-            how = "unchecked: the model has one take per cell"
-        parts.append(f"{mode} {label} ({how})")
-    return "; ".join(parts)
-
-
-def outside_hull(weights: dict) -> list[str]:
-    """Modes whose weights are not a convex combination of their labels (extrapolation)."""
-    return [mode for mode, entries in weights.items()
-            if entries and (min(entries.values()) < -1e-9 or abs(sum(entries.values()) - 1.0) > 1e-6)]
+from .state import NeedsModel
 
 
 class MOTION_TENSOR_OT_analyse_clip(NeedsModel, bpy.types.Operator):
@@ -96,27 +16,9 @@ class MOTION_TENSOR_OT_analyse_clip(NeedsModel, bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        scene = context.scene
-        settings = scene.motion_tensor
-        from ..motion_tensor.analysis import classify, project
+        from .work import analysis
         with SceneChange(self, context, "Cannot analyse the clip") as change:
-            clip = active_clip(scene)
-            model = working_model(scene)
-            motion = clip_motion(clip)
-            sparse = sparse_keys_warning([clip], [motion], model.tensor.fps, "the analysis")
-            weights = project(model, motion)
-            checks = classification_checks(scene, model)
-            nearest = classify(model, motion, checks=checks)
-            settings.analysis.clear()
-            for mode, entries in weights.items():
-                for label, weight in entries.items():
-                    item = settings.analysis.add()
-                    item.name, item.mode, item.label, item.weight = f"{mode}:{label}", mode, str(label), weight
-            settings.analysis_clip = clip.name
-            settings.analysis_labels = described_labels(model, nearest, checks)
-            if sparse:
-                self.report({'WARNING'}, sparse)
-            self.report({'INFO'}, f"{clip.name}: {settings.analysis_labels}")
+            analysis.analyse_clip(self, context)
         return change.result
 
 
@@ -134,25 +36,9 @@ class MOTION_TENSOR_OT_transfer_style(NeedsModel, bpy.types.Operator):
                                 description="Name of the new Action (default: clip and weights)")
 
     def execute(self, context):
-        from . import bridge
-        from ..motion_tensor.analysis import transfer
-        scene = context.scene
+        from .work import analysis
         with SceneChange(self, context, "Cannot transfer the style") as change:
-            clip = active_clip(scene)
-            model = working_model(scene)
-            sliders = weights_of(scene, model)
-            modes = self.modes.split()
-            unknown = sorted(set(modes) - set(sliders))
-            if not modes or unknown:
-                raise LookupError(f"modes {unknown or modes!r}: name some of the model's natural modes "
-                                  f"{sorted(sliders)}")
-            chosen = {m: sliders[m] for m in modes}
-            motion = bridge.at_scene_rate(transfer(model, clip_motion(clip), chosen), scene)
-            described = " ".join(f"{label}" for m in modes for label, w in chosen[m].items() if abs(w) > 1e-9)
-            action = bridge.write_action(clip.armature, motion,
-                                         name=self.action_name or f"{clip.name} -> {described}")
-            self.report({'INFO'}, f"Transferred {clip.name} to {described}: {motion.n_frames} frames at "
-                                  f"{motion.fps:.4g} fps as {action.name!r} on {clip.armature.name}")
+            analysis.transfer_style(self, context)
         return change.result
 
 
@@ -164,36 +50,10 @@ class MOTION_TENSOR_OT_show_confidence(NeedsModel, bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        scene = context.scene
+        from .work import analysis
         with SceneChange(self, context, "Cannot estimate the confidence") as change:
-            model = working_model(scene)
-            weights = weights_of(scene, model)
-            target = ensure_target(context, model)
-            action = target.animation_data.action if target.animation_data else None
-            if action is None:
-                raise LookupError(f"{target.name} shows no synthesis: synthesize first")
-            # the synthesis as the target keys it: its frames sit at fractional model frames
-            motion = synthesis_at_scene_rate(scene, model, weights)
-            curve = estimated_error(scene, model, weights, motion)
-            key_estimated_error(scene, target, action, curve)
-            extrapolated = outside_hull(weights)
-            note = f"; {' and '.join(extrapolated)} weights extrapolate" if extrapolated else ""
-            self.report({'WARNING'} if extrapolated else {'INFO'},
-                        f"Estimated error {curve.mean():.1f} deg on average, {curve.max():.1f} at most"
-                        f"{note} (custom property {CONFIDENCE_PROPERTY} of {target.name})")
+            analysis.show_confidence(self, context)
         return change.result
-
-
-def clip_cell(model, clip) -> dict:
-    """The clip's labels as the model spells them; a label the model lacks is new (a number if it is digits)."""
-    from ..motion_tensor.formats.naming import label_from_text
-    cell = {}
-    for mode in NATURAL_MODES:
-        text = getattr(clip, mode).strip()
-        if not text:
-            raise ValueError(f"clip {clip.name!r} has no {mode} label: label it in the Clips list")
-        cell[mode] = label_from_text(text, model.tensor.labels[mode])
-    return cell
 
 
 class MOTION_TENSOR_OT_add_to_model(NeedsModel, bpy.types.Operator):
@@ -204,23 +64,9 @@ class MOTION_TENSOR_OT_add_to_model(NeedsModel, bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        scene = context.scene
-        from ..motion_tensor.analysis import add
+        from .work import analysis
         with SceneChange(self, context, "Cannot add the clip to the model") as change:
-            clip = active_clip(scene)
-            model = scene_model(scene)
-            motion = clip_motion(clip)
-            sparse = sparse_keys_warning([clip], [motion], model.tensor.fps)
-            folded, report = add(model, motion, clip_cell(model, clip), compare=True)
-            store_model(scene, folded)
-            show_model(scene, folded)
-            show_result(context, folded)
-            if sparse:
-                self.report({'WARNING'}, sparse)
-            new = ", ".join(f"{m} {v}" for m, v in report["new_labels"].items())
-            self.report({'INFO'}, f"Added {clip.name} to the model" + (f" (new {new})" if new else "")
-                                  + f": E_total {report['e_total']:.3f} deg, a rebuild's "
-                                  f"{report['e_total_rebuild']:.3f} deg")
+            analysis.add_to_model(self, context)
         return change.result
 
 

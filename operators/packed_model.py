@@ -1,4 +1,4 @@
-"""The motion model packed in the .blend, and the panel state derived from it (ranks, sliders, statistics).
+"""The motion model packed in the .blend, and the caches of what is derived from it.
 
 A built model is packed **inside the .blend**: ``scene["motion_tensor_model"]``
 holds the bytes :meth:`MotionModel.save` writes, and
@@ -11,9 +11,9 @@ at once (a ``load_post`` handler), so the first slider drag does not wait for
 them, and a model whose bytes cannot be read is known before anyone
 asks: the panel says so and every model operator reports it.
 
-This module sits below the operators of every task and below the scene
-state of :mod:`.state`; it reads ``scene.motion_tensor`` and imports no
-other operator module.
+This module sits below the operators' work; it reads ``scene.motion_tensor``
+and imports only :mod:`.names`.  Filling the panels from a
+model is :mod:`.work.model`'s.
 """
 
 from __future__ import annotations
@@ -23,10 +23,7 @@ import io
 
 import bpy
 
-#: Scene custom property holding the packed model (the bytes of its .npz file).
-MODEL_PROPERTY = "motion_tensor_model"
-#: Natural modes a model is built over, in axis order (the clip labels of scene.motion_tensor.clips).
-NATURAL_MODES = ("actor", "style", "repetition")
+from .names import MODEL_PROPERTY
 
 _models: dict[str, object] = {}
 _working: dict[tuple, object] = {}
@@ -75,6 +72,7 @@ def packed_bytes(scene) -> bytes:
 
 
 def has_model(scene) -> bool:
+    """Whether ``scene`` holds a packed model."""
     return MODEL_PROPERTY in scene and bool(scene.motion_tensor.model_hash)
 
 
@@ -149,69 +147,6 @@ def label_value(model, mode: str, text: str):
         if str(value) == text:
             return value
     raise LookupError(f"{mode} {text!r} is not in the model's labels {list(model.tensor.labels[mode])}")
-
-
-def show_model(scene, model) -> None:
-    """Fill the Model panel's ranks and statistics and one slider per natural-mode entry.
-
-    Sliders start at the mean of their mode, or keep their weights when the
-    mode has the same entries as before and not all of them are 0 (a rebuild
-    keeps the user's blend).
-    """
-    settings = scene.motion_tensor
-    previous: dict[str, dict[str, float]] = {}
-    for item in settings.weights:
-        previous.setdefault(item.mode, {})[item.label] = item.weight
-    settings.mode_ranks.clear()
-    full = model.full_ranks
-    for mode, rank in model.ranks.items():
-        item = settings.mode_ranks.add()
-        item.name = mode
-        item.maximum = int(full[mode])
-        # Through the ID properties: filling the panel must not fire a live rewrite per item.
-        item["rank"] = item["compare_rank"] = int(rank)
-    settings.weights.clear()
-    for mode, values in model.tensor.labels.items():
-        kept = previous.get(mode) if set(previous.get(mode, ())) == {str(v) for v in values} else None
-        if kept and not any(kept.values()):  # all 0 gives no motion: start from the mean again
-            kept = None
-        for value in values:
-            item = settings.weights.add()
-            item.name = f"{mode}:{value}"
-            item.mode, item.label = mode, str(value)
-            # The mean over a mode's entries is the model's default: a valid, average motion.
-            item["weight"] = kept[str(value)] if kept else 1.0 / len(values)
-    update_statistics(scene, model)
-
-
-def update_statistics(scene, model) -> None:
-    settings = scene.motion_tensor
-    settings.tensor_shape = " x ".join(f"{m} {n}" for m, n in zip(model.tensor.modes, model.tensor.data.shape))
-    settings.memory_percent = model.memory_percent()
-    settings.e_total = model.e_total()
-
-
-def sparse_keys_warning(clips, motions, model_fps: float, missing: str = "the model") -> str | None:
-    """A warning naming the clips keyed at fewer frames per second than the model's and with fewer keys
-    than captured frames (imported at a low scene rate), what misses their detail, and the remedy; None
-    when there are none."""
-    sparse = [f"{clip.name} ({motion.fps:.4g} of {clip.fps:.4g} fps)" for clip, motion in zip(clips, motions)
-              if motion.fps < model_fps and motion.n_frames < clip.frames]
-    if not sparse:
-        return None
-    return (f"{len(sparse)} clip(s) are keyed below the model's {model_fps:.4g} fps, so {missing} misses "
-            f"captured detail: {', '.join(sparse)}; re-import them with Use Clip Frame Rate")
-
-
-class NeedsModel:
-    """Operator mixin: available once the scene holds a model."""
-
-    @classmethod
-    def poll(cls, context):
-        if not has_model(context.scene):
-            cls.poll_message_set("Build or load a model first")
-            return False
-        return True
 
 
 @bpy.app.handlers.persistent

@@ -20,13 +20,16 @@ import tempfile
 import bpy
 import numpy as np
 
-from .scene_change import remove_armature
+from .bridge.armature import bone_matrices, built_for, create_armature
+from .bridge.axes import to_blender_space
+from .bridge.clip_actions import motion_from_action
+from .bridge.timing import action_rate
+from .names import CAPTION_PROPERTY, ROLE_PROPERTY
+from .scene_change import remove_armature, scene_rate
 
 __all__ = ["ROLE_PROPERTY", "role_object", "display_armature", "add_bone_boxes", "render_panels",
            "render_animation"]
 
-#: Object custom property naming the part a display armature plays (original, reconstruction, synthesis).
-ROLE_PROPERTY = "motion_tensor_role"
 #: Display colours (linear RGBA) and bone-colour palettes of the three parts of a comparison.
 ROLE_COLORS = {
     "original": (0.18, 0.32, 0.80, 1.0),
@@ -36,8 +39,6 @@ ROLE_COLORS = {
 ROLE_PALETTES = {"original": 'THEME04', "reconstruction": 'THEME01', "synthesis": 'THEME03'}
 ROLE_NAMES = {"original": "MT Original", "reconstruction": "MT Reconstruction",
               "synthesis": "MT Synthesis"}
-#: Object custom property of the caption text objects under the compared figures (the role captioned).
-CAPTION_PROPERTY = "motion_tensor_caption"
 #: One colour for every figure of a blind comparison: colour must not tell the original.
 BLIND_COLOR = (0.42, 0.22, 0.55, 1.0)
 #: The materials of the compared figures (removed with the comparison when nothing else uses them).
@@ -94,13 +95,12 @@ def blind_material():
 
 def display_armature(context, role: str, skeleton):
     """The scene's armature for ``role`` on ``skeleton``, made (with boxes) when missing or mismatched."""
-    from . import bridge
     obj = role_object(context.scene, role)
-    if obj is not None and obj.data.get(bridge.SKELETON_ID_PROPERTY) == bridge.skeleton_fingerprint(skeleton):
+    if obj is not None and built_for(obj, skeleton):
         return obj
     if obj is not None:
         remove_armature(obj)
-    obj = bridge.create_armature(context, skeleton, ROLE_NAMES[role])
+    obj = create_armature(context, skeleton, ROLE_NAMES[role])
     obj[ROLE_PROPERTY] = role
     add_bone_boxes(obj, _role_material(role))
     obj.color = ROLE_COLORS[role]
@@ -119,9 +119,7 @@ def add_bone_boxes(obj, material=None):
     """
     bones = obj.data.bones
     n_bones = len(bones)
-    flat = np.empty(n_bones * 16, dtype=np.float32)
-    bones.foreach_get("matrix_local", flat)
-    matrices = flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(float)  # foreach_get is column-major
+    matrices = bone_matrices(bones)
     lengths = np.array([b.length for b in bones])
     half_width = np.clip(0.12 * lengths, 0.012, 0.045)
     # corners in bone space: x and z across the bone, y along it (0 at the head, length at the tail)
@@ -150,11 +148,10 @@ def add_bone_boxes(obj, material=None):
 
 def world_points(objects) -> list[np.ndarray]:
     """Each object's joint positions over its whole Action, in world space (Blender axes), (F*J, 3)."""
-    from . import bridge
     points = []
     for obj in objects:
-        motion = bridge.motion_from_action(obj)
-        local = bridge.to_blender_space(motion.positions(), motion.skeleton.up_axis).reshape(-1, 3)
+        motion = motion_from_action(obj)
+        local = to_blender_space(motion.positions(), motion.skeleton.up_axis).reshape(-1, 3)
         matrix = np.array(obj.matrix_world)
         points.append(local @ matrix[:3, :3].T + matrix[:3, 3])
     return points
@@ -250,7 +247,6 @@ def render_panels(context, panels, filepath: str, frames: list[int], resolution:
     objects sharing a panel keep their viewport display (the overlaid
     reconstruction's wires).
     """
-    from . import bridge
     objects = [obj for panel in panels for obj in panel]
     # armature space: every panel is framed relative to its own first object
     local = np.concatenate([points - np.array(obj.matrix_world.translation)
@@ -260,7 +256,7 @@ def render_panels(context, panels, filepath: str, frames: list[int], resolution:
     extent = float(max(high[0] - low[0], high[2] - low[2], 0.5)) * 1.15
     parts = [part for obj in objects for part in [obj] + list(obj.children)]
     rows = []
-    with _staging(context, parts, bridge.scene_rate(context.scene)) as (scene, camera), \
+    with _staging(context, parts, scene_rate(context.scene)) as (scene, camera), \
             tempfile.TemporaryDirectory(prefix="motion-tensor-render-") as folder:
         camera.data.ortho_scale = extent
         camera.rotation_euler = (math.pi / 2, 0.0, 0.0)  # looking along +Y, Z up
@@ -373,10 +369,9 @@ def render_animation(context, figures, captions, target: str, size: tuple[int, i
     beside ``target`` and moved there when complete, so a failure leaves
     nothing half-written.
     """
-    from . import bridge
     first = figures[0][0].animation_data.action
     start, end = (int(round(f)) for f in first.frame_range)
-    fps = float(first.get(bridge.FPS_PROPERTY, 0.0)) or bridge.scene_rate(context.scene)
+    fps = action_rate(first)
     objects = [obj for figure in figures for obj in figure]
     parts = [part for obj in objects for part in [obj] + list(obj.children)]
     video = not target.endswith(os.sep)

@@ -24,11 +24,11 @@ from contextlib import contextmanager
 
 import bpy
 
-from .packed_model import MODEL_PROPERTY, set_model_bytes
+from .names import IMPORT_WARNING, MODEL_PROPERTY
+from .packed_model import set_model_bytes
 
-#: Clip-list item ID property: why the clip's file was not read whole ("truncated, kept 529 of 1247
-#: frames"), set by Import and repeated by Build for the clips it uses.
-IMPORT_WARNING = "import_warning"
+#: The first frame of every Action MotionTensor keys and of the scene ranges it sets.
+FRAME_START = 1
 #: What an operator refuses with (MotionTensorError is a ValueError, KeyError a LookupError).
 REFUSALS = (ValueError, LookupError, OSError)
 #: Data-blocks an operator may create, removed again on failure.
@@ -77,6 +77,8 @@ def output_path(filepath: str, extension: str) -> str:
     return path if path.lower().endswith(extension) else path + extension
 
 
+#: Blender 4.5 asks file-path properties that accept "//" to say so (older releases lack the flag).
+BLEND_RELATIVE = {'PATH_SUPPORTS_BLEND_RELATIVE'} if bpy.app.version >= (4, 5, 0) else set()
 #: The opt-out every operator that sets the scene's frame rate and range offers.
 MATCH_SCENE_TIMING = {"name": "Match Scene Timing", "default": True,
                       "description": "Set the scene's frame rate and frame range to the result "
@@ -89,9 +91,24 @@ EXTEND_SCENE_RANGE = {"name": "Match Scene Timing", "default": True,
                                      "(off: keep the range, and warn that playback and renders cut the result)"}
 
 
+def scene_rate(scene) -> float:
+    """The scene's frame rate, ``render.fps / render.fps_base``."""
+    return scene.render.fps / scene.render.fps_base
+
+
+def set_scene_timing(scene, fps: float | None, n_frames: int | None) -> None:
+    """Scene frame rate (``render.fps / render.fps_base``) and frame range ``1 .. n_frames``; None
+    keeps either."""
+    if fps is not None:
+        scene.render.fps = max(1, int(round(fps)))
+        scene.render.fps_base = scene.render.fps / fps
+    if n_frames is not None:
+        scene.frame_start = FRAME_START
+        scene.frame_end = FRAME_START + max(n_frames - 1, 1)
+
+
 def _timing(scene) -> str:
-    from . import bridge
-    return f"{bridge.scene_rate(scene):.4g} fps, frames {scene.frame_start}-{scene.frame_end}"
+    return f"{scene_rate(scene):.4g} fps, frames {scene.frame_start}-{scene.frame_end}"
 
 
 def match_scene_timing(operator, scene, fps: float, n_frames: int) -> None:
@@ -102,9 +119,8 @@ def match_scene_timing(operator, scene, fps: float, n_frames: int) -> None:
 
 def change_scene_timing(operator, scene, fps: float | None, n_frames: int | None, remedy: str) -> None:
     """Set the scene's rate and range (None keeps either) and, when they changed, say so and ``remedy``."""
-    from . import bridge
     with reported_timing(operator, scene, remedy):
-        bridge.set_scene_timing(scene, fps, n_frames)
+        set_scene_timing(scene, fps, n_frames)
 
 
 @contextmanager

@@ -3,9 +3,10 @@
 ``clips`` lists the imported clips with their natural-mode labels (actor,
 style, repetition); the model settings say how Build turns them into a
 model; the packed model itself lives in :mod:`.packed_model`.  The update
-callbacks of the sliders, ranks and live toggle hand over to the live path of
-:mod:`.synthesis`.  Panels and the operators of other tasks import this
-module; it imports nothing above :mod:`.synthesis`.
+callbacks of the sliders, ranks and live toggle hand over to the live path
+(:mod:`.work.synthesis`), each importing the module that does the work when it
+runs, as the operators' polls import what they ask.  Panels and every operator
+module import this module; it imports only ``bpy`` (nothing below imports it).
 """
 
 import bpy
@@ -14,7 +15,29 @@ from bpy.props import (
     StringProperty,
 )
 
-from . import render, synthesis
+
+class NeedsModel:
+    """Operator mixin: available once the scene holds a model."""
+
+    @classmethod
+    def poll(cls, context):
+        from .packed_model import has_model
+        if not has_model(context.scene):
+            cls.poll_message_set("Build or load a model first")
+            return False
+        return True
+
+
+class NeedsClipArmature:
+    """Operator mixin: available when the active object is a MotionTensor armature with an Action."""
+
+    @classmethod
+    def poll(cls, context):
+        from .bridge.armature import active_clip_armature
+        if active_clip_armature(context) is None:
+            cls.poll_message_set("Make an armature imported by MotionTensor, with an Action, active")
+            return False
+        return True
 
 
 def _is_armature(_self, obj):
@@ -44,14 +67,17 @@ class MotionTensorClip(bpy.types.PropertyGroup):
 
 
 def _synthesis_changed(self, context):
+    from .work import synthesis
     synthesis.synthesis_settings_changed(self.id_data)
 
 
 def _captions_changed(self, context):
+    from . import render
     render.show_captions(self.id_data, self.compare_captions)
 
 
 def _ranks_changed(self, context):
+    from .work import synthesis
     synthesis.ranks_changed(self.id_data)
 
 
@@ -123,7 +149,7 @@ class MotionTensorRating(bpy.types.PropertyGroup):
                                    description="How long the comparison was watched before rating")
 
 
-# --- retargeting onto the user's rig (operators/retarget.py) ---
+# --- retargeting onto the user's rig (operators/retarget/) ---
 
 class MotionTensorBonePair(bpy.types.PropertyGroup):
     """One row of the bone map: ``name`` (inherited) is the source joint, ``target_bone`` its bone."""

@@ -8,12 +8,11 @@ all of it can be driven headless as well.
 
 import bpy
 
+from ..operators.names import CONFIDENCE_PROPERTY
 from ..operators.packed_model import has_model, unreadable_reason
-from ..operators.rating import session_status
 from ..operators.state import RATING_ITEMS, SESSION_RATING_ITEMS
-from ..operators.analysis import outside_hull
-from ..operators.clips import clip_timing
-from ..operators.synthesis import CONFIDENCE_PROPERTY, quality_line, rougher_than_clips, zero_modes
+from ..operators.weights import outside_hull, zero_modes
+from .lines import clip_timing, quality_line, rougher_than_clips, session_status
 
 
 class MOTION_TENSOR_UL_clips(bpy.types.UIList):
@@ -266,7 +265,7 @@ def _draw_rating_session(layout, scene) -> None:
     row.operator("motion_tensor.import_ratings", icon='IMPORT')
 
 
-# --- Retarget (operators/retarget.py) ---
+# --- Retarget (operators/retarget/) ---
 
 class MOTION_TENSOR_UL_bone_map(bpy.types.UIList):
     """The bone map: source joint -> target bone (editable); unmapped joints flagged."""

@@ -150,3 +150,72 @@ def test_core_files_hold_one_job_each():
                   if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_CORE_LINES
                   and path.relative_to(CORE).as_posix() not in LONG_CORE_FILES)
     assert long == []
+
+
+# --- the Blender layer: io_anim_bvh's rule -----------------------------------------------------------
+
+#: What a module holding operators (or the scene state's callbacks) imports at its top: Blender, and the
+#: names, the state and the scene-change helper of the extension; all else is the work's.
+OPERATOR_MODULE_IMPORTS = {"bpy", "bpy.props", "bpy_extras.io_utils", "ext.operators.names",
+                           "ext.operators.state", "ext.operators.scene_change"}
+MAX_BLENDER_LINES = 450
+
+
+def _operator_modules() -> dict[str, Path]:
+    """The modules of the Blender layer that define operators (``*_OT_*`` classes), and the scene state."""
+    return {name: path for name, path in _module_files().items()
+            if name == "ext.operators.state" or (name.startswith("ext.operators.") and any(
+                isinstance(node, ast.ClassDef) and "_OT_" in node.name
+                for node in ast.parse(path.read_text(encoding="utf-8")).body))}
+
+
+def _top_level_imports(name: str, path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    top = {node.lineno for node in tree.body if isinstance(node, (ast.Import, ast.ImportFrom))}
+    return {module for line, module in _imports(name, path, set(_module_files())) if line in top
+            and module not in ("ext", "ext.operators", "__future__") and module != "bpy_extras"}
+
+
+def _deferred_imports(function: ast.FunctionDef) -> list[ast.stmt]:
+    return [node for node in ast.walk(function) if isinstance(node, (ast.Import, ast.ImportFrom))]
+
+
+def test_operator_modules_import_blender_names_state_and_scene_change_only():
+    """An operator module imports ``bpy``, the names, the state and the scene-change helper at its
+    top, so that registering imports no work and no core (io_anim_bvh's ``__init__.py``)."""
+    modules = _operator_modules()
+    assert {"ext.operators.clips", "ext.operators.model", "ext.operators.retarget.operators"} <= set(modules)
+    extra = {name: sorted(_top_level_imports(name, path) - OPERATOR_MODULE_IMPORTS) for name, path in modules.items()}
+    assert {name: found for name, found in extra.items() if found} == {}
+    # the state holds the PropertyGroups every module reads: it imports Blender and the names alone
+    assert _top_level_imports("ext.operators.state", modules["ext.operators.state"]) <= {
+        "bpy", "bpy.props", "ext.operators.names"}
+    names = _module_files()["ext.operators.names"]
+    assert not [n for n in ast.walk(ast.parse(names.read_text(encoding="utf-8")))
+                if isinstance(n, (ast.Import, ast.ImportFrom))]
+
+
+def test_each_callback_defers_one_import_of_its_work():
+    """``execute``, ``invoke``, ``poll`` and the update callbacks import at most one module, the one
+    that does their work, when they run; ``execute`` imports it from the extension."""
+    offenders = []
+    for name, path in _operator_modules().items():
+        for function in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if not isinstance(function, ast.FunctionDef):
+                continue
+            deferred = _deferred_imports(function)
+            where = f"{path.relative_to(ROOT)}:{function.lineno} {function.name}"
+            if len(deferred) > 1 or any(isinstance(node, ast.ImportFrom) and len(node.names) > 1 for node in deferred):
+                offenders.append(f"{where} defers {len(deferred)} imports")
+            if function.name == "execute" and deferred and not (
+                    isinstance(deferred[0], ast.ImportFrom) and deferred[0].level):
+                offenders.append(f"{where} imports {ast.unparse(deferred[0])}, not a work module")
+    assert offenders == []
+
+
+def test_blender_layer_files_stay_a_room_each():
+    """At most 450 lines per file of operators/ and panels/ (issue 25 §5)."""
+    long = sorted(f"{path.relative_to(ROOT).as_posix()}: {n} lines" for package in ("operators", "panels")
+                  for path in (ROOT / package).rglob("*.py")
+                  if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_BLENDER_LINES)
+    assert long == []

@@ -132,10 +132,22 @@ def scene(registered, built_blend):
     return bpy.context.scene
 
 
+@pytest.fixture(scope="session")
+def names(extension):
+    """``operators.names`` of the installed extension: the ID-property and slot names it writes."""
+    return extension.operators.names
+
+
+@pytest.fixture(scope="session")
+def scene_change(extension):
+    """``operators.scene_change`` of the installed extension: the scene's rate and range."""
+    return extension.operators.scene_change
+
+
 @pytest.fixture
 def ops(registered):
-    """``operators.synthesis`` of the installed extension (the Action properties it writes)."""
-    return registered.operators.synthesis
+    """``operators.work.synthesis`` of the installed extension: the synthesis on the target."""
+    return registered.operators.work.synthesis
 
 
 @pytest.fixture

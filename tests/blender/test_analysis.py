@@ -48,7 +48,7 @@ def test_analyse_without_an_active_clip_is_refused_and_changes_nothing(scene):
     assert len(scene.motion_tensor.analysis) == 0 and not scene.motion_tensor.analysis_clip
 
 
-def test_transfer_style_writes_a_new_action_with_the_clips_timing_at_the_scenes_rate(scene, bridge):
+def test_transfer_style_writes_a_new_action_with_the_clips_timing_at_the_scenes_rate(scene, bridge, scene_change):
     clip = next(c for c in scene.motion_tensor.clips if c.style == "grabHighR")
     _activate(scene, clip.name)
     _set_sliders(scene, {"style": {"depositFloorR": 1.0}})
@@ -60,7 +60,7 @@ def test_transfer_style_writes_a_new_action_with_the_clips_timing_at_the_scenes_
     moved = bridge.motion_from_action(clip.armature, action)
     # the clip's own length, keyed at the scene's rate (the clip's Action keeps its capture rate)
     original = bridge.motion_from_action(clip.armature, clip.action)
-    assert moved.fps == bridge.scene_rate(scene) != original.fps == clip.fps
+    assert moved.fps == scene_change.scene_rate(scene) != original.fps == clip.fps
     seconds = (original.n_frames - 1) / original.fps
     assert abs((moved.n_frames - 1) / moved.fps - seconds) <= 1 / moved.fps
     with pytest.raises(RuntimeError, match="Cannot transfer the style: modes"):
@@ -177,7 +177,7 @@ def test_a_model_without_an_estimate_says_why_and_keys_no_curve(scene, registere
     def no_estimate(scene_, model):
         raise errors.MotionTensorError("leave-one-out needs a natural mode with several entries")
 
-    monkeypatch.setattr(registered.operators.synthesis, "leave_one_out_errors", no_estimate)
+    monkeypatch.setattr(registered.operators.work.synthesis, "leave_one_out_errors", no_estimate)
     next(w for w in settings.weights if w.mode == "style").weight = 0.8
     assert settings.target.animation_data.action == live
     assert _estimated_error_curve(bridge, settings.target) is None   # the last weights' curve is gone

@@ -90,11 +90,11 @@ def test_action_round_trips_to_the_same_motion(empty_scene, extension, bridge):
     assert bridge.skeleton_fingerprint(back.skeleton) == bridge.skeleton_fingerprint(motion.skeleton)
 
 
-def test_keys_are_linear_continuous_and_span_the_clip(empty_scene, extension, bridge):
+def test_keys_are_linear_continuous_and_span_the_clip(empty_scene, extension, bridge, scene_change):
     motion = random_motion(extension.motion_tensor)
     obj = bridge.create_armature(bpy.context, motion.skeleton, "rig")
     action = bridge.write_action(obj, motion)
-    bridge.set_scene_timing(bpy.context.scene, motion.fps, motion.n_frames)
+    scene_change.set_scene_timing(bpy.context.scene, motion.fps, motion.n_frames)
     channels, _ = bridge.action_channels(action)
     curves = list(channels.fcurves)
     assert len(curves) == 3 + 4 * motion.skeleton.n_joints
@@ -116,14 +116,14 @@ def test_keys_are_linear_continuous_and_span_the_clip(empty_scene, extension, br
     assert {fc.group.name for fc in curves} == set(motion.skeleton.names)
 
 
-def test_non_integer_fps_uses_fps_base(empty_scene, bridge):
+def test_non_integer_fps_uses_fps_base(empty_scene, bridge, scene_change):
     scene = bpy.context.scene
-    bridge.set_scene_timing(scene, 29.97, 10)
+    scene_change.set_scene_timing(scene, 29.97, 10)
     assert scene.render.fps == 30
     assert scene.render.fps / scene.render.fps_base == pytest.approx(29.97)
 
 
-def test_clips_share_one_slot_and_switching_actions_keeps_working(empty_scene, extension, bridge):
+def test_clips_share_one_slot_and_switching_actions_keeps_working(empty_scene, extension, bridge, names):
     core = extension.motion_tensor
     first, second = random_motion(core, seed=1), random_motion(core, n_frames=25, seed=2)
     second.name = "second"
@@ -132,8 +132,8 @@ def test_clips_share_one_slot_and_switching_actions_keeps_working(empty_scene, e
     action_2 = bridge.write_action(obj, second)
     obj.animation_data.action = action_1
     if bpy.app.version >= (4, 4, 0):
-        assert obj.animation_data.action_slot.identifier == "OB" + bridge.SLOT_NAME
-        assert [s.identifier for s in action_2.slots] == ["OB" + bridge.SLOT_NAME]
+        assert obj.animation_data.action_slot.identifier == "OB" + names.SLOT_NAME
+        assert [s.identifier for s in action_2.slots] == ["OB" + names.SLOT_NAME]
     np.testing.assert_allclose(evaluated_heads(obj, [5]), blender_positions(bridge, first, [5]), atol=1e-5)
     assert action_1.use_fake_user and action_2.use_fake_user
 
@@ -175,7 +175,7 @@ def test_armature_for_another_skeleton_is_refused(empty_scene, extension, bridge
     assert bridge.find_armature(motion.skeleton) is None
 
 
-def test_armatures_saved_before_skeleton_to_dict_still_read(empty_scene, extension, bridge):
+def test_armatures_saved_before_skeleton_to_dict_still_read(empty_scene, extension, bridge, names):
     core = extension.motion_tensor
     motion = random_motion(core, animated_offsets=True)
     skeleton = core.Skeleton(names=motion.skeleton.names, parents=motion.skeleton.parents,
@@ -184,7 +184,7 @@ def test_armatures_saved_before_skeleton_to_dict_still_read(empty_scene, extensi
     motion = motion.copy(skeleton=skeleton)
     obj = bridge.create_armature(bpy.context, skeleton, "rig")
     # what bridge stored by hand before Skeleton.to_dict: no "version", str() for other values
-    obj.data[bridge.SKELETON_PROPERTY] = json.dumps({
+    obj.data[names.SKELETON_PROPERTY] = json.dumps({
         "names": list(skeleton.names), "parents": skeleton.parents.tolist(),
         "offsets": skeleton.offsets.tolist(), "channels": [list(c) for c in skeleton.channels],
         "end_sites": {str(k): v.tolist() for k, v in sorted(skeleton.end_sites.items())},
@@ -193,15 +193,15 @@ def test_armatures_saved_before_skeleton_to_dict_still_read(empty_scene, extensi
     stored = bridge.skeleton_of(obj)
     assert stored.metadata == {"source": "/clips/random.bvh"}
     np.testing.assert_array_equal(stored.offsets, skeleton.offsets)
-    assert bridge.skeleton_fingerprint(stored) == obj.data[bridge.SKELETON_ID_PROPERTY]
+    assert bridge.skeleton_fingerprint(stored) == obj.data[names.SKELETON_ID_PROPERTY]
     bridge.write_action(obj, motion)
     np.testing.assert_allclose(bridge.motion_from_action(obj).positions(), motion.positions(), atol=1e-5)
 
 
-def test_armatures_store_the_skeleton_description(empty_scene, extension, bridge):
+def test_armatures_store_the_skeleton_description(empty_scene, extension, bridge, names):
     motion = random_motion(extension.motion_tensor)
     obj = bridge.create_armature(bpy.context, motion.skeleton, "rig")
-    assert json.loads(obj.data[bridge.SKELETON_PROPERTY]) == \
+    assert json.loads(obj.data[names.SKELETON_PROPERTY]) == \
         json.loads(json.dumps(motion.skeleton.to_dict()))
 
 

@@ -63,7 +63,7 @@ def test_a_truncated_bvh_warns_on_import_and_on_build(clean_scene, mocap_dir, tr
 
 
 def test_a_complete_reimport_drops_the_warning(clean_scene, registered, mocap_dir, truncated):
-    stored = registered.operators.scene_change.IMPORT_WARNING  # what Build repeats
+    stored = registered.operators.names.IMPORT_WARNING  # what Build repeats
     assert bpy.ops.motion_tensor.import_clips(filepath=str(truncated)) == {'FINISHED'}
     clip = clean_scene.motion_tensor.clips[0]
     assert clip[stored] == "truncated, kept 100 of 157 frames"

@@ -71,7 +71,7 @@ def test_one_validated_zip_per_platform_with_only_its_wheels(extension_zips, man
         wheels = sorted(n for n in names if n.endswith(".whl") and n not in pure_python_wheels(names))
         assert len(wheels) == 2 and all(tag in w for w in wheels), (platform, wheels)
         assert [n.split("/")[-1].split("-")[0] for n in pure_python_wheels(names)] == ["threadpoolctl"]
-        assert {"__init__.py", "blender_manifest.toml", "README.md", "operators/bridge.py",
+        assert {"__init__.py", "blender_manifest.toml", "README.md", "operators/bridge/keys.py",
                 "operators/clips.py", "operators/state.py", "panels/sidebar.py",
                 "motion_tensor/__init__.py", "motion_tensor/formats/bvh/read.py"} <= set(names)
         assert not any("__pycache__" in n for n in names)

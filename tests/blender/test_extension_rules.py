@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-EXTENSION_FILES = [ROOT / "__init__.py", *sorted((ROOT / "operators").glob("*.py")),
-                   *sorted((ROOT / "panels").glob("*.py"))]
+EXTENSION_FILES = [ROOT / "__init__.py", *sorted((ROOT / "operators").rglob("*.py")),
+                   *sorted((ROOT / "panels").rglob("*.py"))]
 #: Operators that only write files: no scene data changes, so no undo step.
 FILE_WRITERS = {"motion_tensor.export_bvh", "motion_tensor.export_ratings", "motion_tensor.save_model",
                 "motion_tensor.save_bone_map", "motion_tensor.export_retarget_bvh"}
@@ -25,7 +25,7 @@ def _tree(path):
 
 
 def _operator_classes():
-    for path in sorted((ROOT / "operators").glob("*.py")):
+    for path in sorted((ROOT / "operators").rglob("*.py")):
         for node in ast.walk(_tree(path)):
             if isinstance(node, ast.ClassDef) and "_OT_" in node.name:
                 yield path, node
@@ -89,7 +89,7 @@ def test_every_operator_changes_the_scene_through_scene_change():
         returns = [r for r in ast.walk(execute) if isinstance(r, ast.Return)]
         assert [ast.unparse(r.value) for r in returns] == [f"{name}.result"], \
             f"{path.name}: {node.name} returns other than {name}.result"
-    sets = [n for p in (ROOT / "operators").glob("*.py") for n in ast.walk(_tree(p))
+    sets = [n for p in (ROOT / "operators").rglob("*.py") for n in ast.walk(_tree(p))
             if isinstance(n, ast.Set) and any(getattr(e, "value", None) == "CANCELLED" for e in n.elts)]
     assert len(sets) == 1  # the one in scene_change.py
 
@@ -103,13 +103,26 @@ def test_clip_formats_come_from_the_core_table():
     assert "self.filter_glob = clip_file_filter()" in clips
 
 
+def _work_function(path, execute):
+    """The work function an operator's ``execute`` calls: ``module.function(self, context)`` after its one
+    deferred ``from .work import module`` (or ``from . import module``)."""
+    imported = next(n for n in ast.walk(execute) if isinstance(n, ast.ImportFrom))
+    module = imported.names[0].name
+    folder = path.parent / (imported.module or "") if imported.level == 1 else path.parent.parent
+    call = next(n for n in ast.walk(execute) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+                and getattr(n.func.value, "id", None) == module)
+    tree = _tree(folder / f"{module}.py")
+    return next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == call.func.attr)
+
+
 def test_long_operators_show_progress():
     long_running = {"motion_tensor.import_clips", "motion_tensor.build_model", "motion_tensor.render_comparison"}
     found = set()
     for path, node in _operator_classes():
         idname = _class_constant(node, "bl_idname")
         if idname in long_running:
-            used = {n.attr for n in ast.walk(node) if isinstance(n, ast.Attribute)}
+            execute = next(f for f in node.body if isinstance(f, ast.FunctionDef) and f.name == "execute")
+            used = {n.attr for n in ast.walk(_work_function(path, execute)) if isinstance(n, ast.Attribute)}
             assert {"progress_begin", "progress_update", "progress_end"} <= used, idname
             found.add(idname)
     assert found == long_running
@@ -143,7 +156,7 @@ def test_panels_only_draw():
 
 def test_bridge_keys_and_reads_in_bulk():
     """Actions are written with ``foreach_set`` and read back from F-curves, never frame by frame."""
-    tree = _tree(ROOT / "operators" / "bridge.py")
-    called = {n.func.attr for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)}
+    called = {n.func.attr for path in (ROOT / "operators" / "bridge").glob("*.py") for n in ast.walk(_tree(path))
+              if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)}
     assert "foreach_set" in called and "foreach_get" in called
     assert not called & {"frame_set", "keyframe_insert", "insert"}, called & {"frame_set", "keyframe_insert", "insert"}

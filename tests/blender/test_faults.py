@@ -15,7 +15,7 @@ TOLERANCE = 1e-4
 
 def agreement(store, bridge, scene):
     """Largest rotation error between the live Action and the model at the sliders and ranks shown,
-    synthesized as the live sliders ask for it (``operators.synthesis.synthesize_to``: the target's
+    synthesized as the live sliders ask for it (``operators.work.synthesis.synthesize_to``: the target's
     skeleton, the scene's Blend Timing)."""
     settings = scene.motion_tensor
     model = store.working_model(scene)
@@ -76,7 +76,7 @@ def test_live_sliders_on_a_damaged_model_change_nothing_and_build_repairs_it(dam
 
 # --- undo and redo while live sliders are on --------------------------------------------------
 
-def test_fifty_undo_redo_steps_keep_model_sliders_and_action_together(scene, store, bridge):
+def test_fifty_undo_redo_steps_keep_model_sliders_and_action_together(scene, store, bridge, registered):
     settings = scene.motion_tensor
     settings.live = True
     bpy.ops.ed.undo_push(message="live on")
@@ -104,7 +104,7 @@ def test_fifty_undo_redo_steps_keep_model_sliders_and_action_together(scene, sto
         settings = scene.motion_tensor
         shown = [w.weight for w in settings.weights] + [r.rank for r in settings.mode_ranks]
         assert shown == pytest.approx(states[position])
-        assert settings.live and store.has_model(scene)
+        assert settings.live and registered.operators.packed_model.has_model(scene)
         assert agreement(store, bridge, scene) < TOLERANCE
 
 

@@ -18,9 +18,9 @@ HIPS = {"metarig": ("thigh.L", "thigh.R"), "rig": ("DEF-thigh.L", "DEF-thigh.R")
 def _skeleton(registered, obj):
     """A MotionTensor armature's skeleton, or the user's rig as Retarget sees it."""
     operators = registered.operators
-    if obj.data.get(operators.bridge.SKELETON_ID_PROPERTY):
+    if obj.data.get(operators.names.SKELETON_ID_PROPERTY):
         return operators.bridge.skeleton_of(obj)
-    return operators.user_rig.rig_skeleton(obj)
+    return operators.retarget.targets.target_skeleton(obj)
 
 
 def _landmark_bones(registered, obj, landmark) -> list[str]:

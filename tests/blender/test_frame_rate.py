@@ -9,6 +9,7 @@ error, Compare's figures, Retarget from the target with the model's contacts)
 are keyed at a 24 fps scene's rate the same way when Match Scene Timing is off.
 """
 
+import importlib
 import math
 import shutil
 
@@ -67,7 +68,7 @@ def pose_error(bridge, obj, motion, frames) -> float:
 
 
 def test_a_120_hz_clip_in_a_24_fps_scene_is_keyed_at_24_fps(scene_24, registered, bridge, mocap_dir,
-                                                             capsys):
+                                                             capsys, names):
     path, = existing(mocap_dir, [CLIP])
     before = timing(scene_24)
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
@@ -81,7 +82,7 @@ def test_a_120_hz_clip_in_a_24_fps_scene_is_keyed_at_24_fps(scene_24, registered
     assert abs(n_keys - (captured.duration * 24 + 1)) < 1
     keys = key_frames(bridge, clip.action)
     assert keys.shape[1] == n_keys and (keys == np.arange(1, n_keys + 1)).all()
-    assert clip.action[bridge.FPS_PROPERTY] == 24.0
+    assert clip.action[names.FPS_PROPERTY] == 24.0
     from panel_layout import draw_panels
     assert ("label", f"Captured at 120 fps, {captured.n_frames} frames, keyed at 24 fps") in draw_panels(("clips",))
 
@@ -176,16 +177,16 @@ def mixed_rates(mocap_dir, tmp_path):
 
 
 def test_clips_of_different_rates_are_each_keyed_at_the_scene_rate(scene_24, registered, bridge,
-                                                                   mixed_rates, capsys):
+                                                                   mixed_rates, capsys, names):
     assert import_clips(mixed_rates) == {'FINISHED'}
     printed = capsys.readouterr().out
     assert "different frame rates" not in printed and "resampled from 30 fps to the scene's 24" in printed
     walk, mocapbank = scene_24.motion_tensor.clips
     assert (round(walk.fps), round(mocapbank.fps)) == (24, 30) and timing(scene_24) == (24, 1.0, 1, 250)
     # walk01's Frame Time 0.0416667 is 23.99998 fps: its keys stay its captured frames
-    assert walk.action[bridge.FPS_PROPERTY] == pytest.approx(walk.fps, rel=1e-7)  # the clip's is a float32
+    assert walk.action[names.FPS_PROPERTY] == pytest.approx(walk.fps, rel=1e-7)  # the clip's is a float32
     assert key_frames(bridge, walk.action).shape[1] == walk.frames
-    assert mocapbank.action[bridge.FPS_PROPERTY] == 24.0
+    assert mocapbank.action[names.FPS_PROPERTY] == 24.0
     back = bridge.motion_from_action(mocapbank.armature, mocapbank.action)
     assert back.n_frames == math.floor((mocapbank.frames - 1) / mocapbank.fps * 24) + 1
 
@@ -196,7 +197,7 @@ def test_clips_of_different_rates_at_the_clip_rate_warn(scene_24, mixed_rates, c
     assert round(scene_24.render.fps / scene_24.render.fps_base, 3) == 30.0
 
 
-def test_a_refresh_follows_the_scene_rate(scene_24, registered, bridge, mocap_dir):
+def test_a_refresh_follows_the_scene_rate(scene_24, registered, bridge, mocap_dir, names):
     path, = existing(mocap_dir, [CLIP])
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path), use_clip_frame_rate=True) == {'FINISHED'}
     clip = scene_24.motion_tensor.clips[0]
@@ -205,7 +206,7 @@ def test_a_refresh_follows_the_scene_rate(scene_24, registered, bridge, mocap_di
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
     assert len(scene_24.motion_tensor.clips) == 1 and scene_24.render.fps == 24
     n_keys = math.floor((clip.frames - 1) / 120 * 24) + 1
-    assert key_frames(bridge, clip.action).shape[1] == n_keys and clip.action[bridge.FPS_PROPERTY] == 24.0
+    assert key_frames(bridge, clip.action).shape[1] == n_keys and clip.action[names.FPS_PROPERTY] == 24.0
     assert (clip.fps, clip.frames) == (120.0, registered.motion_tensor.formats.load(path).n_frames)
     assert bridge.motion_from_action(clip.armature, clip.action).n_frames == n_keys
 
@@ -262,7 +263,7 @@ def model_motion(registered, scene, blend_timing: bool):
     """The sliders' synthesis at the model's rate, as the core makes it."""
     packed = registered.operators.packed_model
     model = packed.working_model(scene)
-    weights = registered.operators.synthesis.weights_of(scene, model)
+    weights = registered.operators.weights.weights_of(scene, model)
     return model, weights, model.synthesize(weights, skeleton=model.tensor.reference_skeleton,
                                             timing=blend_timing)
 
@@ -284,9 +285,9 @@ def keyed_values(bridge, action, data_path: str) -> np.ndarray:
     return co[1::2]
 
 
-def assert_plays_at_its_speed(bridge, action, motion, n_keys: int) -> None:
+def assert_plays_at_its_speed(bridge, names, action, motion, n_keys: int) -> None:
     """``action`` keys ``motion`` (30 fps) at 24 fps: every curve ``n_keys`` keys over the same seconds."""
-    assert action[bridge.FPS_PROPERTY] == 24.0
+    assert action[names.FPS_PROPERTY] == 24.0
     keys = key_frames(bridge, action)
     assert keys.shape[1] == n_keys and (keys == np.arange(1, n_keys + 1)).all()
     assert tuple(action.frame_range) == (1, n_keys)
@@ -294,7 +295,7 @@ def assert_plays_at_its_speed(bridge, action, motion, n_keys: int) -> None:
 
 
 @pytest.mark.parametrize("blend_timing", [False, True])
-def test_the_synthesis_in_a_24_fps_scene_plays_at_its_speed(scene, registered, bridge, blend_timing):
+def test_the_synthesis_in_a_24_fps_scene_plays_at_its_speed(scene, registered, bridge, blend_timing, names):
     """The scene's rate changed after Build: Synthesize keys the 30 fps model's motion 24 times a second,
     scene frame 4 m + 1 showing model frame 5 m, and its estimated error once per key."""
     settings = scene.motion_tensor
@@ -307,7 +308,7 @@ def test_the_synthesis_in_a_24_fps_scene_plays_at_its_speed(scene, registered, b
     action = target.animation_data.action
     n_keys = math.floor((motion.n_frames - 1) / 30 * 24) + 1
     assert n_keys < motion.n_frames
-    assert_plays_at_its_speed(bridge, action, motion, n_keys)
+    assert_plays_at_its_speed(bridge, names, action, motion, n_keys)
 
     # the pose: scene frame 4 m + 1 is at (4 m) / 24 s = model frame 5 m
     frames = np.arange(1, n_keys + 1, 4)[[0, 1, -1]]
@@ -320,46 +321,46 @@ def test_the_synthesis_in_a_24_fps_scene_plays_at_its_speed(scene, registered, b
     errors = registered.operators.packed_model.leave_one_out_errors(scene, model)
     per_model_frame = registered.motion_tensor.confidence(model, weights, errors)
     expected = np.interp(played_model_frames(motion, n_keys), np.arange(len(per_model_frame)), per_model_frame)
-    confidence = keyed_values(bridge, action, f'["{registered.operators.synthesis.CONFIDENCE_PROPERTY}"]')
+    confidence = keyed_values(bridge, action, f'["{registered.operators.names.CONFIDENCE_PROPERTY}"]')
     np.testing.assert_allclose(confidence, expected, rtol=1e-5, atol=1e-5)
     assert settings.reliability_frames == n_keys
 
 
 @pytest.mark.parametrize("match_scene_timing", [False, True])
 def test_build_in_a_24_fps_scene_keys_the_target_at_the_rate_the_scene_ends_with(scene, registered, bridge,
-                                                                                match_scene_timing):
+                                                                                match_scene_timing, names):
     scene.render.fps, scene.render.fps_base = 24, 1.0
     scene.motion_tensor.blend_timing = False  # the mean motion: the model's own frame count
     assert bpy.ops.motion_tensor.build_model(match_scene_timing=match_scene_timing) == {'FINISHED'}
     _, _, motion = model_motion(registered, scene, False)
     action = scene.motion_tensor.target.animation_data.action
     if match_scene_timing:  # the scene takes the model's rate before the target is keyed
-        assert scene.render.fps / scene.render.fps_base == 30.0 and action[bridge.FPS_PROPERTY] == 30.0
+        assert scene.render.fps / scene.render.fps_base == 30.0 and action[names.FPS_PROPERTY] == 30.0
         assert key_frames(bridge, action).shape[1] == motion.n_frames
     else:
         assert (scene.render.fps, scene.render.fps_base) == (24, 1.0)
-        assert_plays_at_its_speed(bridge, action, motion, math.floor((motion.n_frames - 1) / 30 * 24) + 1)
+        assert_plays_at_its_speed(bridge, names, action, motion, math.floor((motion.n_frames - 1) / 30 * 24) + 1)
 
 
-def test_compare_in_a_24_fps_scene_keys_both_figures_at_24_fps(scene, registered, bridge):
+def test_compare_in_a_24_fps_scene_keys_both_figures_at_24_fps(scene, registered, bridge, names):
     scene.render.fps, scene.render.fps_base = 24, 1.0
     assert bpy.ops.motion_tensor.compare(clip_index=0, ranks="dof=8", match_scene_timing=False) == {'FINISHED'}
     render = registered.operators.render
     model = registered.operators.packed_model.scene_model(scene)
-    original = model.tensor.motion(registered.operators.compare.compare_cell(model, scene.motion_tensor.clips[0]))
+    original = model.tensor.motion(registered.operators.work.compare.compare_cell(model, scene.motion_tensor.clips[0]))
     n_keys = math.floor((original.n_frames - 1) / 30 * 24) + 1
     for role in ("original", "reconstruction"):
-        assert_plays_at_its_speed(bridge, render.role_object(scene, role).animation_data.action, original, n_keys)
+        assert_plays_at_its_speed(bridge, names, render.role_object(scene, role).animation_data.action, original, n_keys)
     assert bpy.ops.motion_tensor.compare(clip_index=0, ranks="dof=8") == {'FINISHED'}  # Match Scene Timing
     assert scene.render.fps / scene.render.fps_base == 30.0
     for role in ("original", "reconstruction"):
         action = render.role_object(scene, role).animation_data.action
-        assert action[bridge.FPS_PROPERTY] == 30.0 and key_frames(bridge, action).shape[1] == original.n_frames
+        assert action[names.FPS_PROPERTY] == 30.0 and key_frames(bridge, action).shape[1] == original.n_frames
 
 
 @pytest.mark.parametrize("blend_timing", [False, True])
 def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its_contacts(
-        scene, registered, bridge, monkeypatch, blend_timing):
+        scene, registered, bridge, monkeypatch, blend_timing, names):
     """Retarget reads the synthesis target's 24 fps Action and takes the model's contacts on the model
     frames its keys play; the live sliders then rewrite the retarget the same way."""
     from test_retarget import add_metarig
@@ -371,11 +372,15 @@ def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its
     rig = add_metarig()
     taken = []
 
+    contacts_of = operators.retarget.transfer.synthesis_contacts
+
     def recorded(scene_, motion, action=None):
-        taken.append(operators.user_rig.synthesis_contacts(scene_, motion, action))
+        taken.append(contacts_of(scene_, motion, action))
         return taken[-1]
 
-    monkeypatch.setattr(operators.retarget, "synthesis_contacts", recorded)
+    work = importlib.import_module(operators.retarget.__name__ + ".work")  # imported by Retarget's execute
+    for taker in (work, operators.retarget.transfer):  # Retarget, the live path
+        monkeypatch.setattr(taker, "synthesis_contacts", recorded)
     model = operators.packed_model.scene_model(scene)
     cells = registered.motion_tensor.cell_contacts(model.tensor)
 
@@ -393,9 +398,9 @@ def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its
             assert bpy.ops.motion_tensor.retarget(target=rig.name) == {'FINISHED'}
         _, _, motion = model_motion(registered, scene, blend_timing)
         n_keys = math.floor((motion.n_frames - 1) / 30 * 24) + 1
-        assert_plays_at_its_speed(bridge, settings.target.animation_data.action, motion, n_keys)
+        assert_plays_at_its_speed(bridge, names, settings.target.animation_data.action, motion, n_keys)
         action = rig.animation_data.action
-        assert action.get(operators.retarget.LIVE_RETARGET_PROPERTY) == (rig.name if live else None)
-        assert_plays_at_its_speed(bridge, action, motion, n_keys)
+        assert action.get(operators.names.LIVE_RETARGET_PROPERTY) == (rig.name if live else None)
+        assert_plays_at_its_speed(bridge, names, action, motion, n_keys)
         assert taken[-1] is not None and taken[-1].shape == (n_keys, 2)
         np.testing.assert_array_equal(taken[-1], expected_contacts(motion, n_keys))

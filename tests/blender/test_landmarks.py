@@ -13,7 +13,7 @@ def test_the_metarig_neck_is_the_spine_above_the_shoulders_not_a_face_chain(clea
     rig = bpy.context.object
     assert rig.data.bones.get("face") is not None and len(rig.data.bones["face"].children_recursive) > 50
     landmarks = importlib.import_module(registered.__name__ + ".motion_tensor.physics.landmarks")
-    skeleton = bridge.rig_skeleton(rig)
+    skeleton = bridge.armature_skeleton(rig)
     found = landmarks.find_landmarks(skeleton)
     joints = {name: skeleton.names[j] for name, j in found.joints().items()}
     assert joints["neck"] == "spine.004" and found.sources["neck"] == "topology"

@@ -24,7 +24,7 @@ TOLERANCE = 1e-4
 
 def core_synthesis(scene, model, weights):
     """The core's synthesis as the Synthesize operator and the live sliders ask for it
-    (``operators.synthesis.synthesize_to``): on the target's skeleton, with the scene's Blend Timing."""
+    (``operators.work.synthesis.synthesize_to``): on the target's skeleton, with the scene's Blend Timing."""
     timing = scene.motion_tensor.blend_timing and model.tensor.warp_times is not None
     return model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=timing)
 
@@ -84,7 +84,7 @@ def test_one_hot_sliders_reproduce_the_reconstruction(scene, bridge, store):
         np.testing.assert_allclose(keyed.root_translation, reconstruction.root_translation, atol=TOLERANCE)
 
 
-def test_synthesized_pose_equals_core_synthesis(scene, bridge, store):
+def test_synthesized_pose_equals_core_synthesis(scene, bridge, store, names):
     weights = {"style": {"grabHighR": 0.7, "depositFloorR": 0.3}, "actor": {"bd": 1.2, "bk": -0.2}}
     assert bpy.ops.motion_tensor.synthesize(weights=json.dumps(weights)) == {'FINISHED'}
     target = scene.motion_tensor.target
@@ -94,17 +94,17 @@ def test_synthesized_pose_equals_core_synthesis(scene, bridge, store):
     frames = [1, motion.n_frames // 3, motion.n_frames // 2, motion.n_frames]
     heads = evaluated_heads(target, frames)
     np.testing.assert_allclose(heads, expected_heads(bridge, target, motion, frames), atol=TOLERANCE)
-    stored = json.loads(target.animation_data.action[bridge.WEIGHTS_PROPERTY])
+    stored = json.loads(target.animation_data.action[names.WEIGHTS_PROPERTY])
     assert stored["style"] == pytest.approx({"depositFloorR": 0.3, "grabHighR": 0.7})
 
 
-def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, bridge, store):
+def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, bridge, store, registered):
     settings = scene.motion_tensor
     # the caches were emptied before reopening: the model was decoded from the .blend's bytes
     assert list(store._models) == [settings.model_hash]
     settings.live = True
     action = settings.target.animation_data.action
-    assert action.get(ops.LIVE_PROPERTY)
+    assert action.get(registered.operators.names.LIVE_PROPERTY)
     style = {w.label: w for w in settings.weights if w.mode == "style"}
     style["grabHighR"].weight = 1.0
     style["depositFloorR"].weight = 0.0
@@ -129,7 +129,7 @@ def test_live_sliders_after_reopening_rewrite_the_action_in_place(scene, ops, br
     assert settings.target.animation_data.action != action
     style["grabHighR"].weight = 0.0
     assert settings.target.animation_data.action == action
-    assert sum(1 for a in bpy.data.actions if a.get(ops.LIVE_PROPERTY)) == 1
+    assert sum(1 for a in bpy.data.actions if a.get(registered.operators.names.LIVE_PROPERTY)) == 1
     # a rank change goes through the same path, with the truncated model
     ranks = {r.name: r for r in settings.mode_ranks}
     ranks["dof"].rank = 12
@@ -306,7 +306,7 @@ def test_readme_core_script_runs(clip_folder, tmp_path):
     assert (out / "motion_model.npz").stat().st_size > 10_000
 
 
-def test_undo_and_redo_keep_model_and_sliders_together(scene, bridge, store):
+def test_undo_and_redo_keep_model_and_sliders_together(scene, bridge, store, registered):
     bpy.ops.ed.undo_push(message="quaternion model")
     quaternion_hash = scene.motion_tensor.model_hash
     bpy.context.scene.motion_tensor.representation = 'euler'
@@ -315,7 +315,7 @@ def test_undo_and_redo_keep_model_and_sliders_together(scene, bridge, store):
     euler_hash = bpy.context.scene.motion_tensor.model_hash
     assert euler_hash != quaternion_hash
     # the rebuilt model's bytes replaced the first ones whole: decode them without the cache
-    packed = bytes(bpy.context.scene[store.MODEL_PROPERTY])
+    packed = bytes(bpy.context.scene[registered.operators.names.MODEL_PROPERTY])
     assert hashlib.sha1(packed).hexdigest() == euler_hash
     assert store.model_from_bytes(packed).tensor.n_dofs == 62
     for step, expected_hash, expected_dofs in ((bpy.ops.ed.undo, quaternion_hash, 119),
@@ -324,7 +324,7 @@ def test_undo_and_redo_keep_model_and_sliders_together(scene, bridge, store):
         scene = bpy.context.scene  # undo replaces the data: fetch everything again
         settings = scene.motion_tensor
         assert settings.model_hash == expected_hash
-        assert hashlib.sha1(bytes(scene[store.MODEL_PROPERTY])).hexdigest() == expected_hash
+        assert hashlib.sha1(bytes(scene[registered.operators.names.MODEL_PROPERTY])).hexdigest() == expected_hash
         model = store.scene_model(scene)
         assert model.tensor.n_dofs == expected_dofs
         assert [r.maximum for r in settings.mode_ranks if r.name == "dof"] == [expected_dofs]

@@ -1,6 +1,7 @@
 """Retargeting onto the user's rig (issue 14 §3): a clip and the live synthesis onto Rigify's metarig,
 bone map presets, NLA, FBX round trip, and bad input refused with the scene unchanged."""
 
+import importlib
 import json
 
 import bpy
@@ -138,7 +139,7 @@ def test_push_to_nla_plays_the_new_strip_and_keeps_the_users_action_in_its_own(c
 
 
 def test_names_are_shortened_at_a_word(registered):
-    shortened_name = registered.operators.retarget.shortened_name
+    shortened_name = registered.operators.retarget.keying.shortened_name
     assert shortened_name("walk -> rig") == "walk -> rig"
     text = "HDM_bd_grabHighR_001_120 retimed to the scene -> The hero of the second act"
     short = shortened_name(text)
@@ -231,7 +232,7 @@ def test_a_retarget_failing_after_it_stored_the_map_puts_the_retarget_settings_b
         False, 0.25, 0.125, 3
     other = add_metarig()
     before = retarget_settings(scene)
-    operators = registered.operators.retarget
+    operators = importlib.import_module(registered.operators.retarget.__name__ + ".work")  # Retarget's work
     store_map = operators.store_map
 
     def store_then_fail(*arguments, **keywords):
@@ -405,8 +406,8 @@ def test_the_live_contacts_follow_a_blended_timing(scene, registered):
     model = registered.operators.packed_model.working_model(scene)
     style = [w for w in settings.weights if w.mode == "style"]
     style[0].weight, style[1].weight = 0.9, 0.1
-    weights = registered.operators.synthesis.weights_of(scene, model)
-    contacts_of = registered.operators.user_rig.synthesis_contacts
+    weights = registered.operators.weights.weights_of(scene, model)
+    contacts_of = registered.operators.retarget.transfer.synthesis_contacts
     timed = model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=True)
     aligned = model.synthesize(weights, skeleton=model.tensor.reference_skeleton)
     assert timed.n_frames != aligned.n_frames
@@ -420,7 +421,7 @@ def test_retarget_takes_the_contacts_of_the_weights_the_target_was_synthesized_w
     """Sliders moved with Live off leave the target's Action as it was: its feet are held as it was made."""
     settings = scene.motion_tensor
     rig = add_metarig()
-    contacts_of = registered.operators.user_rig.synthesis_contacts
+    contacts_of = registered.operators.retarget.transfer.synthesis_contacts
     bridge = registered.operators.bridge
     assert bpy.ops.motion_tensor.synthesize(weights='{"style": [1.0, 0.0]}') == {'FINISHED'}
     made = settings.target.animation_data.action

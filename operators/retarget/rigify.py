@@ -33,47 +33,47 @@ sliders, which therefore do not follow onto a generated rig.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
+from mathutils import Matrix
 
-#: Name of the custom property switching a Rigify limb between IK (0) and FK (1).
-IK_FK = "IK_FK"
+from ...motion_tensor.rotations import matrix_to_quat, nearest_rotation, quat_to_matrix, swing_between
+from ..bridge.armature import bone_matrices
+from ..bridge.rig_actions import write_pose_action
+from .rigify_names import (
+    IK_FK, ORG_FACE, ORG_PREFIX, DEF_PREFIX, RIG_ID, base_name, deform_name, fk_name, is_control, org_name,
+    switch_path, unnumbered,
+)
+
 #: A frame is solved when every control's bone is within this angle (degrees) ...
 TOLERANCE_DEGREES = 0.05
 #: ... and the root joint's head within this distance (metres) of the retargeted pose.
 TOLERANCE_METRES = 1e-4
 _MAX_PASSES = 16
-_FACE = "ORG-face"
-_MECHANISM = ("ORG-", "MCH-", "DEF-", "VIS_")
-_NAME = re.compile(r"^(.*?)([._-][LRlr])?(\.\d+)?$")  # Rigify's name, side and number
 _SAME_PLACE = 1e-4  # metres
 _SAME_DIRECTION = np.cos(np.radians(10.0))
 
 
 def is_generated_rig(obj) -> bool:
     """Whether ``obj`` is a rig Rigify generated (``rig_id`` stamped, ORG bones)."""
-    return obj.data.get("rig_id") is not None and any(b.name.startswith("ORG-") for b in obj.data.bones)
-
-
-def _is_control(name: str) -> bool:
-    return not name.startswith(_MECHANISM) and "tweak" not in name
+    return obj.data.get(RIG_ID) is not None and any(b.name.startswith(ORG_PREFIX) for b in obj.data.bones)
 
 
 def body_bones(obj) -> tuple[list[str], dict]:
-    """``(DEF bones of the body, {bone standing for one: that DEF bone})`` for :func:`.bridge.rig_skeleton`."""
+    """``(DEF bones of the body, {bone standing for one: that DEF bone})`` for
+    :func:`..bridge.rig_actions.armature_skeleton`."""
     bones = obj.data.bones
-    face = bones.get(_FACE)
+    face = bones.get(ORG_FACE)
     left_out = {face.name, *(b.name for b in face.children_recursive)} if face is not None else set()
-    organs = [b.name for b in bones if b.name.startswith("ORG-") and b.name not in left_out
-              and bones.get("DEF-" + b.name[4:]) is not None]
-    deform = ["DEF-" + name[4:] for name in organs]
+    organs = [b.name for b in bones if b.name.startswith(ORG_PREFIX) and b.name not in left_out
+              and bones.get(deform_name(b.name)) is not None]
+    deform = [deform_name(name) for name in organs]
     stand_ins = dict(zip(organs, deform))
     chosen = set(deform)
     for bone in bones:
-        segment_of = re.sub(r"\.\d+$", "", bone.name)
-        if bone.name.startswith("DEF-") and bone.name not in chosen and segment_of in chosen:
+        segment_of = unnumbered(bone.name)
+        if bone.name.startswith(DEF_PREFIX) and bone.name not in chosen and segment_of in chosen:
             stand_ins[bone.name] = segment_of
     return deform, stand_ins
 
@@ -88,26 +88,17 @@ class Control:
     turns: bool  # the follower copies the control's whole turn; else only its direction is set
 
 
-def _rest_frames(obj) -> tuple[list[str], np.ndarray]:
-    bones = obj.data.bones
-    flat = np.empty(len(bones) * 16, dtype=np.float32)
-    bones.foreach_get("matrix_local", flat)
-    return list(bones.keys()), flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(float)
-
-
 def _candidates(obj, bone: str, rest: dict):
     """``(control, turns)`` pairs for the joint of DEF ``bone``, in the module notes' order."""
-    base = bone[4:]
-    organ = obj.pose.bones.get("ORG-" + base)
+    organ = obj.pose.bones.get(org_name(bone))
     copied = [c.subtarget for c in (organ.constraints if organ is not None else ()) if c.type == 'COPY_TRANSFORMS']
-    stem, side, number = _NAME.match(base).groups()
-    fk = f"{stem}_fk{side or ''}{number or ''}"
+    fk = fk_name(bone)
     yield fk, fk in copied
     yield from ((name, True) for name in copied)
-    yield base, False
+    yield base_name(bone), False
     frame = rest[bone]
     for name, other in rest.items():
-        if _is_control(name) and np.linalg.norm(other[:3, 3] - frame[:3, 3]) < _SAME_PLACE \
+        if is_control(name) and np.linalg.norm(other[:3, 3] - frame[:3, 3]) < _SAME_PLACE \
                 and other[:3, 1] @ frame[:3, 1] > _SAME_DIRECTION:
             yield name, False
 
@@ -116,16 +107,15 @@ def controls(obj, skeleton, joints) -> tuple[list[Control], list[str]]:
     """The control keyed per joint of ``joints`` (the mapped ones of the body ``skeleton``, named by
     DEF bones), and those with no control whose DEF bone is constrained (left to follow)."""
     pose = obj.pose.bones
-    names, frames = _rest_frames(obj)
-    rest = dict(zip(names, frames))
+    rest = dict(zip(obj.data.bones.keys(), bone_matrices(obj.data.bones)))
     found, left, taken = [], [], set()
     for j, bone in enumerate(skeleton.names):
         if bone not in joints:
             continue
         for name, turns in _candidates(obj, bone, rest):
-            if name in pose and _is_control(name) and name not in taken:
+            if name in pose and is_control(name) and name not in taken:
                 taken.add(name)
-                found.append(Control(name, j, "ORG-" + bone[4:] if turns else bone, turns))
+                found.append(Control(name, j, org_name(bone) if turns else bone, turns))
                 break
         else:
             if len(pose[bone].constraints):
@@ -139,7 +129,7 @@ def _root_control(obj, bone: str) -> str:
     """The topmost control above ``bone`` (the root joint's), short of a parentless master."""
     top, parent = bone, obj.pose.bones[bone].parent
     while parent is not None:
-        if _is_control(parent.name) and parent.parent is not None:
+        if is_control(parent.name) and parent.parent is not None:
             top = parent.name
         parent = parent.parent
     return top
@@ -159,16 +149,13 @@ class Keys:
 def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
     """The controls' keys posing ``motion``'s ``joints`` (on the rig's body skeleton; the root's too)
     on the generated rig ``obj``."""
-    from mathutils import Matrix
-
-    from ..motion_tensor.rotations import matrix_to_quat, nearest_rotation, quat_to_matrix, swing_between
     pose = obj.pose.bones
     keyed, left = controls(obj, motion.skeleton, set(joints) | {motion.skeleton.names[0]})
     root = motion.skeleton.names[0]
     root_control = _root_control(obj, next((c.bone for c in keyed if c.joint == 0), root))
     moved = [c.bone for c in keyed] + ([root_control] if root_control not in {c.bone for c in keyed} else [])
     switches = [b.name for b in pose if IK_FK in b.keys()]
-    names, rest = _rest_frames(obj)
+    names, rest = obj.data.bones.keys(), bone_matrices(obj.data.bones)
     index = {name: i for i, name in enumerate(names)}
     followers = np.array([index[c.follower] for c in keyed], dtype=np.int64)
     turns = np.array([c.turns for c in keyed])
@@ -184,7 +171,6 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
     slot = getattr(animation, "action_slot", None) if action is not None else None
     basis = np.empty((motion.n_frames, len(moved), 4))
     locations = np.empty((motion.n_frames, 3))
-    flat = np.empty(len(names) * 16, dtype=np.float32)
     worst = 0.0
     try:
         if action is not None:  # its keys would put the pose back on every update
@@ -195,8 +181,7 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
         view_layer.update()
         for f in range(motion.n_frames):
             for _ in range(_MAX_PASSES):
-                pose.foreach_get("matrix", flat)
-                now = flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(float)
+                now = bone_matrices(pose, "matrix")
                 current = nearest_rotation(now[followers, :3, :3])  # bones may stretch or shear
                 turn = wanted[f] @ current.transpose(0, 2, 1)
                 turn[~turns] = quat_to_matrix(swing_between(current[~turns, :, 1], wanted[f][~turns, :, 1]))
@@ -214,8 +199,7 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
                     pose[name].matrix = Matrix(matrix.tolist())
                 view_layer.update()
             worst = max(worst, error)
-            pose.foreach_get("matrix_basis", flat)
-            local = flat.reshape(-1, 4, 4).transpose(0, 2, 1)[[index[name] for name in moved]].astype(float)
+            local = bone_matrices(pose, "matrix_basis")[[index[name] for name in moved]]
             basis[f] = matrix_to_quat(nearest_rotation(local[:, :3, :3]))
             locations[f] = local[top, :3, 3]
             if progress is not None:
@@ -235,21 +219,20 @@ def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
                 switches=switches, left=left, worst_degrees=worst)
 
 
-def write_keys(obj, keys: Keys, fps: float, action=None, name: str = "motion"):
-    """Key :func:`solve`'s result with the limbs switched to FK; returns the Action."""
-    from . import bridge
-    switches = [(f'pose.bones["{bone}"]["{IK_FK}"]', 0, bone, 1.0) for bone in keys.switches]
-    return bridge.write_pose_action(obj, keys.rotations, keys.locations, fps, action, name, switches)
+def key_controls(obj, keys: Keys, fps: float, action=None, name: str = "motion"):
+    """Key :func:`solve`'s result on the controls, with the limbs switched to FK; returns the Action."""
+    switches = [(switch_path(bone), 0, bone, 1.0) for bone in keys.switches]
+    return write_pose_action(obj, keys.rotations, keys.locations, fps, action, name, switches)
 
 
 def summary(keys: Keys) -> str:
     """One line: which bones took keys, and why."""
-    deform = sum(name.startswith("DEF-") for name in keys.rotations)
+    deform = sum(name.startswith(DEF_PREFIX) for name in keys.rotations)
     controls_keyed = len(keys.rotations) - deform
     text = (f"generated Rigify rig: keys on {controls_keyed} controls (FK, limbs switched to FK; its DEF bones "
             f"follow constraints)")
     if deform:
         text += f" and {deform} unconstrained DEF bones"
     if keys.left:
-        text += f"; no control for {', '.join(b[4:] for b in keys.left)} (follows its neighbours)"
+        text += f"; no control for {', '.join(base_name(b) for b in keys.left)} (follows its neighbours)"
     return text + f"; solved to {keys.worst_degrees:.2g} deg"

@@ -1,0 +1,220 @@
+"""Motion <-> Action on an armature MotionTensor made for the motion's skeleton (a clip's, a synthesis').
+
+* **Rotations.** Pose bones are in QUATERNION mode.  Blender composes a pose
+  bone as ``M_j = M_parent (B_parent^-1 B_j) Basis_j`` with ``B_j`` the bone's
+  rest matrix (its rotation ``R_j`` points the bone's Y axis at its tail).
+  Asking ``M_j`` to carry the core's world rotation ``W_j`` through the axis
+  change, ``rot(M_j) = A W_j A^T R_j``, gives for every joint (root included)
+
+      ``Basis_j = R_j^T A L_j A^T R_j``,  i.e.  ``q_basis = c_j^* L_j c_j``
+      with ``c_j = a^* b_j``,
+
+  where ``L_j`` is the core's local rotation, ``a`` the axis-change quaternion
+  and ``b_j`` the bone's rest orientation: one constant per bone, so writing
+  and reading keys is a broadcast quaternion product over all frames.
+* **Translations.** The root's location is ``R_0^T (A t - h_0)`` (``t`` the
+  core's root translation, ``h_0`` the root bone's head); other joints get
+  location curves only when the clip animates their offsets, with
+  ``R_j^T A (o_j(t) - o_j)``.
+* **Actions.** One Action per clip, keyed on every frame (:mod:`.keys`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...motion_tensor.rotations import (
+    make_continuous, matrix_to_quat, quat_conjugate, quat_multiply, quat_normalize, quat_to_matrix,
+)
+from ...motion_tensor.skeleton import Motion, Skeleton
+from ..names import FPS_PROPERTY, SKELETON_ID_PROPERTY
+from .armature import bone_matrices, built_for, skeleton_fingerprint, skeleton_of
+from .axes import axis_matrix, to_blender_space
+from .keys import action_channels, action_curves, bone_path, frame_keys, layout_curves, sampled, write_curves
+from .timing import action_rate, store_timing, stored_timing
+
+#: Float64 values per block of joints whose rotations are converted together (256 kB, cache sized).
+_BLOCK_VALUES = 1 << 15
+
+
+def _bone_turns(obj, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint: ``c_j = a^* b_j`` (4,) and the rest rotation matrix ``R_j`` (3, 3), skeleton order."""
+    bones = obj.data.bones
+    rest = bone_matrices(bones)[[bones.find(n) for n in skeleton.names], :3, :3]
+    axis_quat = matrix_to_quat(axis_matrix(skeleton.up_axis))
+    return quat_multiply(quat_conjugate(axis_quat), matrix_to_quat(rest)), rest
+
+
+def _channel_layout(skeleton: Skeleton, animated_offsets: np.ndarray) -> list[tuple[str, int, str]]:
+    """(data_path, index, group) of every F-curve a clip gets, in a fixed order."""
+    layout = []
+    for j, name in enumerate(skeleton.names):
+        if j == 0 or animated_offsets[j]:
+            layout += [(bone_path(name, "location"), i, name) for i in range(3)]
+        layout += [(bone_path(name, "rotation_quaternion"), i, name) for i in range(4)]
+    return layout
+
+
+def _animated_offsets(motion: Motion) -> np.ndarray:
+    """Per joint, whether it gets location curves: the root, and joints whose offset the clip moves."""
+    skeleton = motion.skeleton
+    animated = np.zeros(skeleton.n_joints, dtype=bool)
+    animated[0] = True
+    if motion.offsets is not None:
+        for j in range(1, skeleton.n_joints):
+            animated[j] = np.abs(motion.offsets[:, j] - skeleton.offsets[j]).max() > 1e-9
+    return animated
+
+
+def _curve_values(motion: Motion, obj, animated: np.ndarray):
+    """The values ``(F,)`` of each F-curve of ``_channel_layout(motion.skeleton, animated)``, in order.
+
+    Rotations are converted a block of joints at a time, as many as fit in
+    :data:`_BLOCK_VALUES`: all joints of a short clip (a slider's rewrite
+    pays numpy's per-call cost once), one or two of a long one (the
+    temporaries stay in cache, and small however long the clip).
+    """
+    skeleton = motion.skeleton
+    to_bone, rest = _bone_turns(obj, skeleton)
+    axes = axis_matrix(skeleton.up_axis)
+    # q_basis = c^* L c keeps L's w and turns L's vector part by c^*
+    turns = quat_to_matrix(quat_conjugate(to_bone))
+    heads = to_blender_space(skeleton.rest_positions(), skeleton.up_axis)
+    per_block = max(1, _BLOCK_VALUES // (4 * motion.n_frames))
+    for first in range(0, skeleton.n_joints, per_block):
+        joints = slice(first, min(first + per_block, skeleton.n_joints))
+        local = motion.rotations[:, joints]  # unit quaternions: Motion normalises them
+        basis = np.empty(local.shape)
+        basis[..., 0] = local[..., 0]
+        for k, turn in enumerate(turns[joints]):  # (F, 3) @ (3, 3) beats a batched product here
+            basis[:, k, 1:] = local[:, k, 1:] @ turn.T
+        basis = make_continuous(basis, axis=0)
+        basis *= np.where(basis[:1, :, :1] < 0, -1.0, 1.0)
+        for j in range(joints.start, joints.stop):
+            if j == 0:
+                yield from ((to_blender_space(motion.root_translation, skeleton.up_axis) - heads[0])
+                            @ rest[0]).T
+            elif animated[j]:
+                # R_j^T A (o_j(t) - o_j)
+                yield from rest[j].T @ axes @ (motion.offsets[:, j] - skeleton.offsets[j]).T
+            yield from basis[:, j - first].T
+
+
+def _checked(obj, motion: Motion) -> None:
+    if not built_for(obj, motion.skeleton):
+        raise ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
+
+
+def write_action(obj, motion: Motion, action=None, name: str | None = None, progress=None):
+    """Key ``motion`` on the armature ``obj`` (made for its skeleton) and assign the Action.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        An armature from :func:`.armature.create_armature` for an interchangeable skeleton.
+    motion : Motion
+    action : bpy.types.Action, optional
+        Rewrite this Action instead of making a new one.  When it already
+        holds this layout (e.g. a slider rewriting the same synthesized
+        clip) its F-curves are kept and their keys overwritten in place (added
+        or removed when the frame count changed), the fast path.
+    name : str, optional
+        Name of a new Action (default ``motion.name``).
+    progress : callable, optional
+        Called after each F-curve with the fraction of them written, (0, 1]
+        (e.g. to drive ``window_manager.progress_update`` on long clips).
+
+    Returns
+    -------
+    bpy.types.Action
+        Keyed on frames ``1 .. F``, with a manual frame range and fake user
+        (clips must outlive being unassigned), assigned to ``obj``.
+    """
+    _checked(obj, motion)
+    animated = _animated_offsets(motion)
+    action = write_curves(obj, action, name or motion.name or "motion", _channel_layout(motion.skeleton, animated),
+                          _curve_values(motion, obj, animated), motion.n_frames, progress)
+    action[FPS_PROPERTY] = motion.fps
+    action[SKELETON_ID_PROPERTY] = skeleton_fingerprint(motion.skeleton)
+    store_timing(action, motion)
+    return action
+
+
+def overwrite_action_values(obj, motion: Motion, action) -> bool:
+    """Overwrite the key values of an Action :func:`write_action` keyed for the same layout, in place.
+
+    The fast path of a slider: one ``foreach_set('co')`` per F-curve, frames
+    and linear interpolation left as they are, no curve made or removed.
+    Returns ``False`` (and changes nothing) when the Action's F-curves do not
+    hold this motion's layout and frame count; :func:`write_action` then
+    rewrites it in full.
+    """
+    _checked(obj, motion)
+    channels, _ = action_channels(action)
+    if channels is None:
+        return False
+    animated = _animated_offsets(motion)
+    layout = _channel_layout(motion.skeleton, animated)
+    fcurves = layout_curves(channels, layout)
+    n_frames = motion.n_frames
+    if len(fcurves) != len(layout) or any(
+            (fc.data_path, fc.array_index, len(fc.keyframe_points)) != (path, index, n_frames)
+            for fc, (path, index, _) in zip(fcurves, layout)):
+        return False
+    keys = frame_keys(n_frames)
+    for fcurve, curve_values in zip(fcurves, _curve_values(motion, obj, animated)):
+        keys[:, 1] = curve_values
+        fcurve.keyframe_points.foreach_set("co", keys.ravel())
+    store_timing(action, motion)
+    # foreach_set bypasses RNA updates: tag the Action's animation so every user re-evaluates
+    # (tagging the object instead is not reliable on Blender 4.2).
+    action.update_tag(refresh={'TIME'})
+    return True
+
+
+def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
+    """The Motion an Action poses on an armature made by :func:`.armature.create_armature`.
+
+    F-curves are read in bulk and sampled at the whole frames of the Action's
+    frame range (linearly between keys, which is exact for the keys
+    :func:`write_action` writes); channels without a curve keep the rest pose.
+    Joint positions then follow from the core's forward kinematics.  The rate
+    is the Action's :data:`~..names.FPS_PROPERTY` (default the scene's), and a retimed
+    motion's ``metadata["timing"]`` comes back while the key count is the one written.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+    action : bpy.types.Action, optional
+        Default: the Action assigned to ``obj``.
+    name : str, optional
+        Default: the Action's name.
+    """
+    skeleton = skeleton_of(obj)
+    action, curves, frames = action_curves(obj, action)
+    n_frames, n_joints = len(frames), skeleton.n_joints
+    to_bone, rest = _bone_turns(obj, skeleton)
+    axes = axis_matrix(skeleton.up_axis)
+    basis = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, n_joints, 1))
+    locations = np.zeros((n_frames, n_joints, 3))
+    has_location = np.zeros(n_joints, dtype=bool)
+    for j, bone in enumerate(skeleton.names):
+        quaternion = sampled(curves, frames, bone_path(bone, "rotation_quaternion"), 4, [1.0, 0.0, 0.0, 0.0])
+        if quaternion is not None:
+            basis[:, j] = quaternion
+        location = sampled(curves, frames, bone_path(bone, "location"), 3, [0.0, 0.0, 0.0])
+        if location is not None:
+            locations[:, j] = location
+            has_location[j] = True
+    local = quat_multiply(quat_multiply(to_bone, quat_normalize(basis)), quat_conjugate(to_bone))
+    # inverse of the root location R_0^T (A t - h_0), taking the head from the exact skeleton
+    heads = to_blender_space(skeleton.rest_positions(), skeleton.up_axis)
+    root_translation = (heads[0] + locations[:, 0] @ rest[0].T) @ axes
+    offsets = None
+    if np.any(has_location[1:]):
+        # inverse of R_j^T A (o_j(t) - o_j)
+        offsets = skeleton.offsets + np.einsum("cb,jba,fja->fjc", axes.T, rest, locations)
+        offsets[:, 0] = skeleton.offsets[0]
+    timing = stored_timing(action, n_frames)
+    return Motion(skeleton, fps=action_rate(action), root_translation=root_translation, rotations=local,
+                  name=name or action.name, offsets=offsets, metadata={} if timing is None else {"timing": timing})

@@ -1,0 +1,106 @@
+"""The Retarget panel's operators: a clip or the synthesized motion on the user's own armature, and
+its bone map presets.  Each ``execute`` runs :mod:`.work` (imported when it runs)."""
+
+import bpy
+from bpy.props import BoolProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper, ImportHelper
+
+from ..scene_change import EXTEND_SCENE_RANGE, SceneChange
+
+
+class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
+    """Retarget the source armature's motion onto your own armature as a new Action"""
+
+    bl_idname = "motion_tensor.retarget"
+    bl_label = "Retarget"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    source: StringProperty(name="Source", description="Armature whose motion is retargeted (default: the "
+                                                      "synthesis target, else the active clip's armature)")
+    target: StringProperty(name="Target", description="Your armature (default: the Retarget panel's)")
+    fix_feet: BoolProperty(name="Fix Feet", default=True,
+                           description="Hold each foot where it lands while in contact (the source's contacts)")
+    use_nla: BoolProperty(name="Push to NLA", default=False,
+                          description="Add the result as an NLA strip instead of replacing the active action")
+    match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
+
+    def execute(self, context):
+        from . import work
+        with SceneChange(self, context, "Cannot retarget") as change:
+            work.retarget_onto(self, context)
+        return change.result
+
+
+class MOTION_TENSOR_OT_find_bone_map(bpy.types.Operator):
+    """Pair the source armature's joints with the target's bones (names, then the rig's shape)"""
+
+    bl_idname = "motion_tensor.find_bone_map"
+    bl_label = "Find Bone Map"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
+    target: StringProperty(name="Target", description="Default: the Retarget panel's")
+
+    def execute(self, context):
+        from . import work
+        with SceneChange(self, context, "Cannot map the bones") as change:
+            work.find_map(self, context)
+        return change.result
+
+
+class MOTION_TENSOR_OT_load_bone_map(bpy.types.Operator, ImportHelper):
+    """Load a bone map preset (JSON) for the source armature and the retarget target"""
+
+    bl_idname = "motion_tensor.load_bone_map"
+    bl_label = "Load Bone Map"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
+    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
+    target: StringProperty(name="Target", description="Default: the Retarget panel's")
+
+    def execute(self, context):
+        from . import work
+        with SceneChange(self, context, "Cannot load the bone map") as change:
+            work.load_map(self, context)
+        return change.result
+
+
+class MOTION_TENSOR_OT_save_bone_map(bpy.types.Operator, ExportHelper):
+    """Save the Retarget panel's bone map as a JSON preset"""
+
+    bl_idname = "motion_tensor.save_bone_map"
+    bl_label = "Save Bone Map"
+    bl_options = {'REGISTER'}
+
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
+
+    def execute(self, context):
+        from . import work
+        with SceneChange(self, context, "Cannot save the bone map") as change:
+            work.save_map(self, context)
+        return change.result
+
+
+class MOTION_TENSOR_OT_export_retarget_bvh(bpy.types.Operator, ExportHelper):
+    """Export the retarget target's Action as a BVH file (the rig's body bones, as Retarget keys them)"""
+
+    bl_idname = "motion_tensor.export_retarget_bvh"
+    bl_label = "Export Retargeted BVH"
+    bl_options = {'REGISTER'}
+
+    filename_ext = ".bvh"
+    filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
+    target: StringProperty(name="Target", description="Armature to export (default: the Retarget panel's)")
+
+    def execute(self, context):
+        from . import work
+        with SceneChange(self, context, "Cannot export the retargeted BVH") as change:
+            work.export_bvh(self, context)
+        return change.result
+
+
+classes = (MOTION_TENSOR_OT_retarget, MOTION_TENSOR_OT_export_retarget_bvh, MOTION_TENSOR_OT_find_bone_map,
+           MOTION_TENSOR_OT_load_bone_map, MOTION_TENSOR_OT_save_bone_map)

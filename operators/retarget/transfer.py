@@ -1,0 +1,162 @@
+"""The source's motion on the target: the contacts the feet are held with, the core's retarget and
+foot fix, what the animator sees of the feet, and the live path's rewrite of the target.
+
+The core transfers the world-space bone orientations (:func:`~motion_tensor.retarget.retarget`);
+the feet are then held where they land on the source's floor carried onto the rig
+(:func:`~motion_tensor.physics.contacts.fix_foot_skate`) with the source's contacts: a clip's
+own, or for the synthesis target the model's cells weighted by the sliders, not the skating
+output's (its own contacts only where a mode's weights sum to 0 and no share can be taken).
+"""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+import numpy as np
+
+from ...motion_tensor.analysis import source_frames
+from ...motion_tensor.errors import MotionTensorError
+from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, find_floor, fix_foot_skate, \
+    foot_contacts
+from ...motion_tensor.quality import NEAR_FLOOR, motion_quality
+from ...motion_tensor.retarget import floor_on_target, retarget
+from ..names import LIVE_RETARGET_PROPERTY, WEIGHTS_PROPERTY
+from ..packed_model import scene_model
+from . import rigify
+from .bone_maps import map_for, store_map
+from .keying import key_retarget
+from .targets import in_metres, metres_per_unit, target_skeleton
+
+#: Model content hash -> its cells' foot contacts (one model is live at a time).
+_contacts: dict = {}
+
+
+def _recorded_weights(action, tensor):
+    """The weight rows a synthesis keyed on ``action`` was made with (:data:`~..names.WEIGHTS_PROPERTY`),
+    or None when the Action holds none for ``tensor``'s labels."""
+    try:
+        recorded = json.loads(action[WEIGHTS_PROPERTY]) if action is not None and WEIGHTS_PROPERTY in action \
+            else None
+        if not isinstance(recorded, dict):
+            return None
+        return [[float(recorded.get(mode, {}).get(str(label), 0.0)) for label in tensor.labels[mode]]
+                for mode in tensor.natural_modes]
+    except (TypeError, ValueError, AttributeError):  # edited by hand: fall back to the sliders
+        return None
+
+
+def synthesis_contacts(scene, motion, action=None):
+    """Contacts of the synthesis shown on the synthesis target: its model's cells, weighted, on the model
+    frames its frames play (a blended timing's, the scene rate's); None where they cannot be taken.
+
+    The weights are the motion's own, else those ``action`` (the target's, read back as ``motion``) was
+    synthesized with, else the sliders'.
+    """
+    model = scene_model(scene)
+    key = scene.motion_tensor.model_hash
+    if key not in _contacts:
+        _contacts.clear()
+        _contacts[key] = cell_contacts(model.tensor)
+    weights = motion.metadata.get("weights")
+    if weights is not None:
+        weights = model.weight_rows(weights)
+    else:
+        weights = _recorded_weights(action, model.tensor)
+    if weights is None:
+        rows = {}
+        for item in scene.motion_tensor.weights:
+            rows.setdefault(item.mode, []).append(item.weight)
+        weights = [rows[mode] for mode in model.tensor.natural_modes]
+    contacts = _contacts[key]
+    # Frame k of the motion plays the aligned clips' frame source_frames[k] (fractional when retimed or
+    # keyed at another rate): it takes that frame's contacts.
+    frames = np.rint(source_frames(motion, model.tensor.fps)).astype(np.int64)
+    if len(frames) != motion.n_frames or (len(frames) and frames.max() >= contacts.shape[-2]):
+        return None
+    try:
+        return blended_contacts(contacts, weights)[frames]
+    except MotionTensorError:  # a mode's weights sum to 0 (extrapolation): no share of cells to take
+        return None
+
+
+def retargeted(motion, target_skeleton, pairs: dict, contacts=None, fix_feet: bool = True,
+               measure: bool = True, metres_per_unit: float = 1.0):
+    """``(motion on the target, quality before the fix, after)``.
+
+    The target walks on the source's floor (:func:`~motion_tensor.physics.contacts.find_floor`,
+    carried onto the rig); the fix holds the feet with ``contacts`` (the source's, default found on
+    it on that floor) besides the target's own.  The qualities are
+    :func:`~motion_tensor.quality.motion_quality`'s against that floor, measured on the motion alone
+    (never the fix's contacts), in metres; None without ``measure`` (the live path).  The fix and
+    the measures work in metres: a rig in other units (``metres_per_unit``) is scaled for them.
+    """
+    scaled = in_metres(target_skeleton, metres_per_unit)
+    result = retarget(motion, scaled, pairs)
+    floor = find_floor(motion)
+    on_target = floor_on_target(floor, motion, result)
+    before = motion_quality(result, on_target) if measure else None
+    after = before
+    if fix_feet:
+        result = fix_foot_skate(result, foot_contacts(motion, floor) if contacts is None else contacts,
+                                floor=on_target)
+        after = motion_quality(result, on_target) if measure else None
+    if scaled is not target_skeleton:
+        result = result.copy(skeleton=target_skeleton, root_translation=result.root_translation / metres_per_unit)
+    return result, before, after
+
+
+#: Units a report names, by metres per unit: (length unit, unit for heights, metres per height unit).
+_UNITS = ((1.0, "m", "cm", 0.01), (0.01, "cm", "cm", 0.01), (0.001, "mm", "mm", 0.001),
+          (0.3048, "ft", "in", 0.0254), (0.0254, "in", "in", 0.0254))
+
+
+def feet_summary(before, after, metres_per_unit: float = 1.0) -> str:
+    """'toe speed near the floor 0.41 -> 0.18 m/s, lowest toe -3.8 -> 0.0 cm' (``before`` and ``after``
+    are qualities in metres) in the rig's units, metres only when the rig is in metres; where the toes
+    never come within 3 cm of the floor it says so instead of a speed."""
+    unit, height_unit, height_metres = next(
+        ((u, h, m) for k, u, h, m in _UNITS if abs(metres_per_unit / k - 1.0) < 1e-6),
+        ("units", "units", metres_per_unit))
+    speed_metres = metres_per_unit if unit == "units" else next(k for k, u, *_ in _UNITS if u == unit)
+
+    def speed(quality):
+        if quality.toe_speed_low is None:
+            return f"none (toes never within {NEAR_FLOOR / height_metres:.3g} {height_unit} of the floor)"
+        return f"{quality.toe_speed_low / speed_metres:.2f} {unit}/s"
+
+    def height(quality):
+        return "n/a" if quality.min_toe_height is None else f"{quality.min_toe_height / height_metres:.1f}"
+
+    if before.min_toe_height is None and after.min_toe_height is None:
+        return "no toes found to measure the feet"
+    return (f"toe speed near the floor {speed(before)} -> {speed(after)}, lowest toe {height(before)} -> "
+            f"{height(after)} {height_unit}")
+
+
+def follow_synthesis(scene, motion) -> None:
+    """The live path's retarget: key the freshly synthesized ``motion`` on the retarget target, in place.
+
+    Property updates cannot report, so a failure is printed and the Action stays as it was.  A
+    generated Rigify rig is left alone: its keys are solved by evaluating the rig, a few seconds for
+    a clip, so Retarget is pressed again after the sliders moved (its report says so).
+    """
+    settings = scene.motion_tensor
+    target, source = settings.retarget.target, settings.target
+    if target is None or source is None or target == source or rigify.is_generated_rig(target):
+        return
+    try:
+        skeleton = target_skeleton(target)
+        pairs, how = map_for(scene, source, target, motion.skeleton, skeleton)
+        if how is not None:
+            store_map(scene, source, target, pairs, how)
+        result, _, _ = retargeted(motion, skeleton, pairs, synthesis_contacts(scene, motion),
+                                  settings.retarget.fix_feet, measure=False,
+                                  metres_per_unit=metres_per_unit(scene, target))
+        shown = target.animation_data.action if target.animation_data else None
+        action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
+        action, _ = key_retarget(bpy.context.view_layer, target, result, pairs,
+                                 f"{source.name} Live -> {target.name}", action)
+        action[LIVE_RETARGET_PROPERTY] = target.name
+    except (ValueError, LookupError) as error:
+        print(f"MotionTensor: live retarget onto {target.name} failed: {error}")
