@@ -53,7 +53,7 @@ import numpy as np
 from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_exp,
                         quat_log, quat_multiply, quat_normalize, quat_slerp, swing_twist,
                         twist_angle)
-from .joint_dofs import dof_violation, hinge_angle, subtree
+from .joint_dofs import dof_interpolate, dof_violation, hinge_angle, subtree
 from .skeleton import Motion, Skeleton
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -75,6 +75,14 @@ FLIP_SIZE = 120.0
 DOF_TOLERANCE = 0.5
 #: Degrees a repaired hinge may go beyond the range the rest of its clip shows.
 RANGE_MARGIN = 10.0
+#: Frames from a glitch within which the joints of its limb may be smoothed
+#: (:meth:`_Repair.smooth_transitions`); frames further than that stay as they are (issue 21 §2).
+TRANSITION_REACH = 10
+#: Degrees below which a rotation counts as unchanged (well above the float noise of an angle
+#: from ``arccos``, ~1e-6°, and below anything a pose shows).
+CHANGE = 1e-3
+#: The most steps one smoothing slerp spans (1/6 s at 120 Hz): longer runs of fast steps are motion.
+MAX_BRIDGE = 20
 #: Child bones within this angle of each other share one bone axis (degrees).
 _BONE_AGREEMENT = 15.0
 
@@ -344,6 +352,40 @@ def _corrected_track(track: np.ndarray, span: _Span) -> np.ndarray:
     return corrected[frames]
 
 
+def _bridged(track: np.ndarray, eligible: np.ndarray, movable: np.ndarray, bound: float, interpolate
+             ) -> np.ndarray:
+    """``track (F, 4)`` with each step over ``bound`` degrees at an ``eligible`` step ``(F - 1,)``
+    replaced by an interpolation across it (``interpolate(a, b, t)``), over the ``movable``
+    frames ``(F,)`` only.
+
+    The interpolation starts across the fast step and widens a frame on each side (as far as the
+    movable frames go, at most :data:`MAX_BRIDGE` steps) until its own steps and the ones just
+    outside it are all within the bound; a fast step that no such bridge takes out is left.
+    """
+    track = track.copy()
+    failed: set[int] = set()
+    while True:
+        steps = _angle(track[1:], track[:-1])
+        fast = [int(k) for k in np.flatnonzero(eligible & (steps > bound)) if int(k) not in failed]
+        if not fast:
+            return track
+        lo, hi = fast[0], fast[0] + 1
+        while hi - lo <= MAX_BRIDGE:
+            edges = ([steps[lo - 1]] if lo > 0 else []) + ([steps[hi]] if hi < len(steps) else [])
+            if max(edges, default=0.0) <= bound and float(_angle(track[lo], track[hi])) / (hi - lo) <= bound:
+                bridge = interpolate(track[lo], track[hi], (np.arange(lo, hi + 1) - lo) / (hi - lo))
+                if float(_angle(bridge[1:], bridge[:-1]).max()) <= bound:
+                    track[lo:hi + 1] = bridge
+                    break
+            wider = [lo - 1 if lo > 0 and movable[lo] else lo, hi + 1 if hi < len(track) - 1 and movable[hi] else hi]
+            if wider == [lo, hi]:
+                failed.add(fast[0])
+                break
+            lo, hi = wider
+        else:
+            failed.add(fast[0])
+
+
 def _outside_range(skeleton: Skeleton, joint: int, inside: np.ndarray, outside: np.ndarray,
                    as_was: np.ndarray) -> bool:
     """Whether a 1-DOF joint's rotations ``inside`` a glitch leave the range of its angle that the
@@ -522,6 +564,46 @@ class _Repair:
     def spans(self, q: np.ndarray) -> list[_Span]:
         return _spans(q, self.skeleton, self.motion.fps, lambda: self.axes)
 
+    def smooth_transitions(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
+        """``q`` with the joints the repair of ``spans`` turned, or turned the parent of, turning no
+        faster near what was turned than twice their 99th-percentile step away from the glitches.
+
+        A flip's repair gives each joint below the candidate that is smoothest where the glitch
+        starts and stops, but the capture may have turned that joint fast there too: it put
+        HDM_bk_depositFloorR_007's right foot along the shin, where a turn of the leg about the
+        thigh does not move the toes, and turned it back by up to 14° per frame inside the glitch;
+        under the repaired leg that is the foot spinning.  Such steps, within :data:`MAX_SPREAD`
+        frames of a changed frame, are bridged by slerp (:func:`_bridged`) over frames within
+        :data:`TRANSITION_REACH` of a glitch; steps that were not near a change (the legs' in
+        a throw, or a hand that turns on its own after its glitch is over) are left as they are.
+        """
+        original = _continuous(self.motion)
+        n_frames = len(q)
+        near = np.zeros(n_frames, bool)
+        for span in spans:
+            near[max(span.start - TRANSITION_REACH, 0):span.stop + TRANSITION_REACH] = True
+        away = ~(near[1:] & near[:-1])
+        if not spans or not away.any():
+            return q
+        bounds = 2.0 * np.percentile(_steps(original)[away], 99, axis=0)
+        changed = _angle(q, original) > CHANGE
+        parents = self.skeleton.parents
+        joints = sorted({j for span in spans for j in subtree(self.skeleton, span.joint)})
+        q = q.copy()
+        kernel = np.ones(2 * MAX_SPREAD + 1, bool)
+        for joint in joints:   # parents before children: a joint's steps do not depend on its children
+            touched = changed[:, joint] | (changed[:, parents[joint]] if parents[joint] >= 0 else False)
+            if not touched.any():
+                continue
+            close = np.convolve(touched, kernel, mode="same") > 0
+            trial = q.copy()
+            trial[:, joint] = _bridged(q[:, joint], close[1:] | close[:-1], near, max(bounds[joint], CHANGE),
+                                       lambda a, b, t, joint=joint: dof_interpolate(self.skeleton, joint, a, b, t))
+            # A bridge that makes the limb's points jump (HDM_tr_throwBasketball_014's fingers, 9.5 cm
+            # in a frame where they moved 2 cm) is not taken: the points are what the animator sees.
+            if not np.array_equal(trial, q) and not (self.points_jump(trial) and not self.points_jump(q)):
+                q = trial
+        return make_continuous(q, axis=0)
 
 def repair_glitches(motion: Motion) -> Motion:
     """The clip with its capture glitches taken out (see the module docstring).
@@ -547,7 +629,7 @@ def repair_glitches(motion: Motion) -> Motion:
     spans = repair.spans(q)
     if not spans:
         return motion
-    repaired, failed = [], set()
+    repaired, done, failed = [], [], set()
     for _ in range(4 * len(spans) + 4):
         todo = [s for s in repair.spans(q) if (s.joint, s.start, s.stop) not in failed]
         if not todo:
@@ -563,6 +645,8 @@ def repair_glitches(motion: Motion) -> Motion:
             continue
         q = trial
         repaired.append(span.record(skeleton))
+        done.append(span)
+    q = repair.smooth_transitions(q, done)
     left = [s.record(skeleton) for s in repair.spans(q)]
     return motion.copy(rotations=q, metadata={
         **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],

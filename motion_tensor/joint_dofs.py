@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import quat_apply, quat_conjugate, quat_multiply, quat_to_euler
+from .rotations import euler_to_quat, quat_apply, quat_conjugate, quat_multiply, quat_slerp, quat_to_euler
 from .skeleton import Skeleton
 
-__all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle"]
+__all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle", "dof_interpolate"]
 
 
 def dof_axes(skeleton: Skeleton, joint: int) -> np.ndarray:
@@ -52,10 +52,16 @@ def dof_error(skeleton: Skeleton, joint: int, q: np.ndarray) -> np.ndarray:
     dof = quat_multiply(quat_multiply(quat_conjugate(frame), q), frame)      # M of L = C M C^-1
     first, second = (c[0] for c in channels)
     third = next(a for a in "XYZ" if a not in (first, second))
-    # Intrinsic "PQR": M = R_P R_Q R_R, so |angle R| is how far M is from R_P R_Q.
-    residues = [np.abs(quat_to_euler(dof, order, degrees=True)[..., 2])
+    # Intrinsic "PQR": M = R_P R_Q R_R, so |angle R| is how far M is from R_P R_Q; the other
+    # solution (P + 180°, 180° - Q, R + 180°) is the one when the middle turn is beyond ±90°.
+    residues = [_third_turn(quat_to_euler(dof, order, degrees=True)[..., 2])
                 for order in (first + second + third, second + first + third)]
     return np.minimum(*residues)
+
+
+def _third_turn(degrees: np.ndarray) -> np.ndarray:
+    """|R| of the nearer of an Euler decomposition's two solutions, from one solution's R."""
+    return np.minimum(np.abs(degrees), 180.0 - np.abs(degrees))
 
 
 def dof_violation(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray) -> float:
@@ -83,3 +89,29 @@ def hinge_angle(skeleton: Skeleton, joint: int, q: np.ndarray) -> np.ndarray:
     along = np.asarray(q, dtype=float)[..., 1:] @ dof_axes(skeleton, joint)[0]
     angle = np.degrees(2.0 * np.arctan2(along, q[..., 0]))
     return (angle + 180.0) % 360.0 - 180.0
+
+
+def dof_interpolate(skeleton: Skeleton, joint: int, a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Local rotations ``(len(t), 4)`` of ``joint`` from ``a`` (t=0) to ``b`` (t=1) that its channels allow.
+
+    A 2-DOF joint's channel angles are interpolated (each along the shorter way round), so that the
+    rotations stay products of turns about its two axes: a slerp between two foot poses 150° apart
+    leaves that set by up to 90°.  Other joints: slerp (between two turns about a hinge's axis it
+    stays on the axis).
+    """
+    t = np.asarray(t, dtype=float)
+    if len(skeleton.rotation_channels(joint)) != 2:
+        return quat_slerp(np.asarray(a)[None], np.asarray(b)[None], t)
+    frame = skeleton.axis_rotations[joint]
+    ends = quat_multiply(quat_multiply(quat_conjugate(frame), np.stack([a, b])), frame)
+    first, second = (c[0] for c in skeleton.rotation_channels(joint))
+    third = next(axis for axis in "XYZ" if axis not in (first, second))
+    # the order the joint's rotations are composed in: the one that leaves the ends least third axis
+    order = min((first + second + third, second + first + third),
+                key=lambda seq: float(_third_turn(quat_to_euler(ends, seq, degrees=True)[:, 2]).sum()))
+    angles = quat_to_euler(ends, order)
+    other = np.abs(angles[:, 2]) > np.pi / 2      # the solution whose middle turn is beyond ±90°
+    angles[other] = np.stack([angles[other, 0] + np.pi, np.pi - angles[other, 1], angles[other, 2] + np.pi], axis=-1)
+    delta = np.angle(np.exp(1j * (angles[1] - angles[0])))
+    dof = euler_to_quat(angles[0] + t[:, None] * delta, order)
+    return quat_multiply(quat_multiply(frame, dof), quat_conjugate(frame))

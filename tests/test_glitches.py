@@ -80,9 +80,11 @@ def test_the_shared_hdm05_glitches_are_found_and_clean_clips_give_none(hdm05):
     found = {name: find_glitches(m) for name, m in hdm05.items()}
     glitched = sorted(name for name, g in found.items() if g)
     assert len(glitched) == 23     # issue 21's count
-    for name, glitches in found.items():
-        if _steps(hdm05[name]).max() < 30.0:
-            assert glitches == [], name
+    clean = [name for name in found if _steps(hdm05[name]).max() < 30.0]
+    assert len(clean) > 100            # most of the 144 shared clips
+    for name in clean:
+        assert found[name] == [], name
+        assert repair_glitches(hdm05[name]) is hdm05[name], name
     def spans(name):
         return {(g.joint, g.start, g.stop) for g in found[name]}
     assert spans("HDM_bk_depositFloorR_007_120") == {("rfemur", 138, 206)}   # rtibia's 54° follows
@@ -205,3 +207,75 @@ def test_a_flipped_upper_arm_is_repaired_with_the_elbow_on_its_hinge(hdm05):
         clip = hdm05[name]
         assert motion_quality(clip).hinge_off_axis < 1e-3
         assert motion_quality(repair_glitches(clip)).hinge_off_axis <= 1.0, name
+
+
+def _outside_glitch_bound(clip, glitches, reach=10):
+    """Per joint, twice the 99th-percentile local rotation step (degrees) more than ``reach`` frames
+    from every glitch, and the frames (steps) within reach."""
+    near = np.zeros(clip.n_frames - 1, bool)
+    for g in glitches:
+        near[max(g.start - reach, 0):g.stop + reach - 1] = True
+    steps = _continuous_steps(clip)
+    return 2 * np.percentile(steps[~near], 99, axis=0), near
+
+
+def _continuous_steps(clip):
+    from motion_tensor.rotations import make_continuous
+    q = make_continuous(clip.rotations, axis=0)
+    return quat_angle(q[1:], q[:-1], degrees=True)
+
+
+def test_the_leg_below_a_repaired_thigh_flip_turns_no_faster_than_twice_its_p99(hdm05):
+    # bk's depositFloorR take 7: the right foot spun back by 14.4° per frame inside the rfemur glitch
+    # (bound 9.7°), dg's squat take 26 by 39.9°; every joint of a flipped leg now keeps the bound
+    from motion_tensor.joint_dofs import subtree
+    names = ["HDM_bk_depositFloorR_007_120", "HDM_bk_depositFloorR_009_120", "HDM_dg_lieDownFloor_011_120",
+             "HDM_dg_squat1Reps_025_120", "HDM_dg_squat1Reps_026_120", "HDM_dg_squat1Reps_027_120"]
+    for name in names:
+        clip = hdm05[name]
+        glitches = find_glitches(clip)
+        bound, near = _outside_glitch_bound(clip, glitches)
+        steps = _continuous_steps(repair_glitches(clip))
+        skeleton = clip.skeleton
+        legs = {j for g in glitches if g.joint.endswith("femur") for j in subtree(skeleton, skeleton.index(g.joint))}
+        assert legs, name
+        for j in legs:
+            assert steps[near, j].max() <= bound[j] + 1e-9, (name, skeleton.names[j], steps[near, j].max(), bound[j])
+    foot = hdm05[names[0]].skeleton.index("rfoot")
+    assert _continuous_steps(repair_glitches(hdm05[names[0]]))[130:215, foot].max() < 9.7
+
+
+def test_raw_hdm05_clips_are_on_their_joints_dofs_and_dof_interpolate_stays_there(hdm05):
+    from motion_tensor.joint_dofs import constrained_joints, dof_error, dof_interpolate
+    # an AMC file holds only its channels' angles: its rotations are on the joints' DOFs, also where a
+    # 2-DOF joint's middle turn is beyond ±90° (dg's lieDownFloor take 11 rfoot read as 127° off)
+    clip = hdm05["HDM_dg_lieDownFloor_011_120"]
+    skeleton = clip.skeleton
+    resolution = 10 * np.degrees(np.sqrt(2 * np.finfo(float).eps))     # an angle from arccos near 1
+    for j in constrained_joints(skeleton):
+        assert dof_error(skeleton, j, clip.rotations[:, j]).max() < resolution, skeleton.names[j]
+    foot = skeleton.index("rfoot")
+    a, b = clip.rotations[85, foot], clip.rotations[120, foot]
+    assert quat_angle(a, b, degrees=True) > 90.0
+    bridge = dof_interpolate(skeleton, foot, a, b, np.linspace(0.0, 1.0, 30))
+    assert dof_error(skeleton, foot, bridge).max() < resolution
+    assert quat_angle(bridge[0], a) < 1e-9 and quat_angle(bridge[-1], b) < 1e-9
+    steps = quat_angle(bridge[1:], bridge[:-1], degrees=True)
+    assert steps.max() < 3 * quat_angle(a, b, degrees=True) / 29
+
+
+def test_a_fast_turn_that_does_not_come_back_is_motion_not_a_glitch(hdm05):
+    # mm's lieDownFloor take 17: after the lhand flip (94-97) the hand turns 130° in 6 frames
+    # (7, 13, 32, 50, 22, 8.5°) and keeps the new orientation to the end of the clip: no way back,
+    # and its fast run (two steps over 22.5°) averages 41° per 1/120 s, under the 45° rule
+    clip = hdm05["HDM_mm_lieDownFloor_017_120"]
+    hand = clip.skeleton.index("lhand")
+    steps = _continuous_steps(clip)[:, hand]
+    assert 45.0 < steps[103] < 50.0 and steps[98:].argmax() + 98 == 103
+    from motion_tensor.rotations import make_continuous
+    q = make_continuous(clip.rotations[:, hand], axis=0)
+    assert quat_angle(q[100][None], q[106:], degrees=True).min() > 60.0      # never back
+    assert quat_angle(q[102], q[104], degrees=True) / 2 < step_limit(clip.fps)
+    assert [(g.joint, g.start, g.stop) for g in find_glitches(clip)] == [("lhand", 94, 97)]
+    repaired = repair_glitches(clip)
+    assert _continuous_steps(repaired)[103, hand] == pytest.approx(steps[103], abs=1e-6)   # left as captured
