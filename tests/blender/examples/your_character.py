@@ -48,7 +48,7 @@ bpy.ops.motion_tensor.retarget(target=character.name)
 rig = settings.retarget
 mapped = [p for p in rig.bone_map if p.target_bone]
 print(f"{character.animation_data.action.name!r}: {len(mapped)} of {len(rig.bone_map)} joints mapped, "
-      f"foot skate {rig.skate_before:.3f} -> {rig.skate_after:.3f} m/s")
+      f"{rig.feet_summary}")  # toe speed near the floor and lowest toe, before -> after Fix Feet
 bpy.ops.motion_tensor.save_bone_map(filepath=str(out / "metarig_map.json"))  # Load Bone Map reuses it
 
 # 5. To a game engine: the character's animation as FBX, through Blender's exporter.
