@@ -152,14 +152,14 @@ def bench_live_retarget(package) -> float:
     bpy.ops.motion_tensor.retarget(source=synthesis_target.name, target=rig.name)
     slider = style_slider(settings)
     values = iter(np.linspace(-0.5, 1.5, 10_000))
-    synthesis = package.operators.work.synthesis
-    follow = synthesis.follow_synthesis
+    live = importlib.import_module(package.__name__ + ".operators.work.live")
+    follow = live.follow
     spent, spent_cpu = [], []
 
-    def timed_follow(scene_, motion):
-        assert motion.n_frames == RETARGET_FRAMES, motion.n_frames
+    def timed_follow(scene_, synthesis):
+        assert synthesis.motion.n_frames == RETARGET_FRAMES, synthesis.motion.n_frames
         start, start_cpu = time.perf_counter(), time.process_time()
-        follow(scene_, motion)
+        follow(scene_, synthesis)
         spent.append(time.perf_counter() - start)
         spent_cpu.append(time.process_time() - start_cpu)
 
@@ -167,7 +167,7 @@ def bench_live_retarget(package) -> float:
         slider.weight = next(values)
 
     settings.live = True
-    synthesis.follow_synthesis = timed_follow
+    live.follow = timed_follow
     try:
         with_rig, _, _ = median_time(move_slider, 50)
         assert rig.animation_data.action.get(names.LIVE_RETARGET_PROPERTY) == rig.name
@@ -181,7 +181,7 @@ def bench_live_retarget(package) -> float:
         settings.retarget.target = None
         alone, _, _ = median_time(move_slider, 50)
     finally:
-        synthesis.follow_synthesis = follow
+        live.follow = follow
         settings.live = False
         settings.blend_timing = blend_timing
     verdict = "ok" if keyed <= RETARGET_TARGET_S else "SLOW"
@@ -196,7 +196,7 @@ def bench_live_retarget(package) -> float:
 def bench_slider(package, n_frames: int) -> float:
     """Median time of one slider change with Live on, for a model of ``n_frames`` frames."""
     store = package.operators.packed_model
-    synthesis = package.operators.work.synthesis
+    synthesis = importlib.import_module(package.__name__ + ".operators.work.synthesis")
     bridge = package.operators.bridge
     scene = bpy.context.scene
     settings = scene.motion_tensor

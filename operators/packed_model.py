@@ -29,6 +29,8 @@ _models: dict[str, object] = {}
 _working: dict[tuple, object] = {}
 #: (content hash, ranks) -> the model's leave-one-out errors (the estimated error's basis).
 _leave_one_out: dict[tuple, object] = {}
+#: (content hash, ranks) -> the model's classification checks (how far Analyse Clip's calls are right).
+_checks: dict[tuple, object] = {}
 #: Content hash -> why the packed bytes cannot be decoded.
 _unreadable: dict[str, str] = {}
 
@@ -124,6 +126,16 @@ def working_model(scene, ranks: dict | None = None):
     return _working[key]
 
 
+def _per_ranks(cache: dict, scene, model, compute):
+    """``compute(model)`` of the scene's ``model`` (a :func:`working_model`), kept per model and ranks."""
+    key = (scene.motion_tensor.model_hash, tuple(sorted(model.ranks.items())))
+    if key not in cache:
+        if len(cache) > 32:  # as the working models: ranks change while dragging
+            cache.clear()
+        cache[key] = compute(model)
+    return cache[key]
+
+
 def leave_one_out_errors(scene, model):
     """:func:`motion_tensor.analysis.leave_one_out_errors` of the scene's ``model`` (a :func:`working_model`), cached.
 
@@ -133,12 +145,14 @@ def leave_one_out_errors(scene, model):
     model has no mode with several entries to leave out.
     """
     from ..motion_tensor.analysis import leave_one_out_errors as computed
-    key = (scene.motion_tensor.model_hash, tuple(sorted(model.ranks.items())))
-    if key not in _leave_one_out:
-        if len(_leave_one_out) > 32:  # as the working models: ranks change while dragging
-            _leave_one_out.clear()
-        _leave_one_out[key] = computed(model)
-    return _leave_one_out[key]
+    return _per_ranks(_leave_one_out, scene, model, computed)
+
+
+def classification_checks(scene, model):
+    """:func:`motion_tensor.analysis.classification_checks` of the scene's ``model``, cached: made by the
+    first Analyse Clip of a model and ranks."""
+    from ..motion_tensor.analysis import classification_checks as computed
+    return _per_ranks(_checks, scene, model, computed)
 
 
 def label_value(model, mode: str, text: str):

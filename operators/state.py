@@ -4,7 +4,7 @@
 style, repetition); the model settings say how Build turns them into a
 model; the packed model itself lives in :mod:`.packed_model`.  The update
 callbacks of the sliders, ranks and live toggle hand over to the live path
-(:mod:`.work.synthesis`), each importing the module that does the work when it
+(:mod:`.work.live`), each importing the module that does the work when it
 runs, as the operators' polls import what they ask.  Panels and every operator
 module import this module; it imports only ``bpy`` (nothing below imports it).
 """
@@ -67,8 +67,8 @@ class MotionTensorClip(bpy.types.PropertyGroup):
 
 
 def _synthesis_changed(self, context):
-    from .work import synthesis
-    synthesis.synthesis_settings_changed(self.id_data)
+    from .work import live
+    live.settings_changed(self.id_data)
 
 
 def _captions_changed(self, context):
@@ -77,8 +77,8 @@ def _captions_changed(self, context):
 
 
 def _ranks_changed(self, context):
-    from .work import synthesis
-    synthesis.ranks_changed(self.id_data)
+    from .work import live
+    live.ranks_changed(self.id_data)
 
 
 class MotionTensorWeight(bpy.types.PropertyGroup):
@@ -241,7 +241,10 @@ class MotionTensorSceneProperties(bpy.types.PropertyGroup):
                                description="Blend the clips' timing with the same weights (a blend of a "
                                            "slow and a fast style takes the time in between); off: the "
                                            "reference clip's timing")
-    # the target's estimated error, written with every synthesis on it (operators/synthesis.py)
+    live_note: StringProperty(name="Live Note",
+                              description="Why the last slider, rank or Live change left the live target (or its "
+                                          "rig) as it was ('' when it was rewritten)")
+    # the target's estimated error, written with every synthesis on it (operators/work/synthesis.py)
     reliability_frames: IntProperty(name="Estimated Error Frames", min=0,
                                     description="Frames of the target's estimated error curve (0: none yet)")
     reliability_mean: FloatProperty(name="Estimated Error", precision=2,

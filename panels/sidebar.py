@@ -137,9 +137,12 @@ class VIEW3D_PT_motion_tensor_synthesis(_MotionTensorPanel, bpy.types.Panel):
             column.prop(item, "weight", text=item.label, slider=True)
         modes = dict.fromkeys(w.mode for w in settings.weights)
         sliders = {mode: {w.label: w.weight for w in settings.weights if w.mode == mode} for mode in modes}
-        for mode in zero_modes(sliders):
+        zero = zero_modes(sliders)
+        for mode in zero:
             layout.label(text=f"All {mode} weights are 0: no motion to show; the target keeps its last one",
                          icon='ERROR')
+        if settings.live_note and not zero:  # why the last change left the live target (or its rig) as it was
+            layout.label(text=settings.live_note[:1].upper() + settings.live_note[1:], icon='ERROR')
         layout.prop(settings, "blend_timing")
         layout.operator("motion_tensor.synthesize", icon='ACTION_TWEAK')
         _draw_estimated_error(layout, settings, outside_hull(sliders))

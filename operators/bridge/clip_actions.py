@@ -21,6 +21,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ...motion_tensor.rotations import (
@@ -29,7 +31,7 @@ from ...motion_tensor.rotations import (
 from ...motion_tensor.skeleton import Motion, Skeleton
 from ..names import FPS_PROPERTY, SKELETON_ID_PROPERTY
 from .armature import bone_matrices, built_for, skeleton_fingerprint, skeleton_of
-from .axes import axis_matrix, to_blender_space
+from .axes import axis_matrix
 from .keys import action_channels, action_curves, bone_path, frame_keys, layout_curves, sampled, write_curves
 from .timing import action_rate, store_timing, stored_timing
 
@@ -37,37 +39,38 @@ from .timing import action_rate, store_timing, stored_timing
 _BLOCK_VALUES = 1 << 15
 
 
-def _bone_turns(obj, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint: ``c_j = a^* b_j`` (4,) and the rest rotation matrix ``R_j`` (3, 3), skeleton order."""
+def _bone_turns(obj, skeleton: Skeleton, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint: ``c_j = a^* b_j`` (4,) and the rest rotation matrix ``R_j`` (3, 3), skeleton order
+    (``axes``: the skeleton's :func:`.axes.axis_matrix`)."""
     bones = obj.data.bones
     rest = bone_matrices(bones)[[bones.find(n) for n in skeleton.names], :3, :3]
-    axis_quat = matrix_to_quat(axis_matrix(skeleton.up_axis))
-    return quat_multiply(quat_conjugate(axis_quat), matrix_to_quat(rest)), rest
+    return quat_multiply(quat_conjugate(matrix_to_quat(axes)), matrix_to_quat(rest)), rest
 
 
-def _channel_layout(skeleton: Skeleton, animated_offsets: np.ndarray) -> list[tuple[str, int, str]]:
-    """(data_path, index, group) of every F-curve a clip gets, in a fixed order."""
+@functools.lru_cache(maxsize=16)
+def _channel_layout(names: tuple, animated_offsets: tuple) -> list[tuple[str, int, str]]:
+    """(data_path, index, group) of every F-curve a clip of the joints ``names`` gets, in a fixed order;
+    made once per skeleton and kept (a slider rewrites the same layout), never changed."""
     layout = []
-    for j, name in enumerate(skeleton.names):
+    for j, name in enumerate(names):
         if j == 0 or animated_offsets[j]:
             layout += [(bone_path(name, "location"), i, name) for i in range(3)]
         layout += [(bone_path(name, "rotation_quaternion"), i, name) for i in range(4)]
     return layout
 
 
-def _animated_offsets(motion: Motion) -> np.ndarray:
+def _animated_offsets(motion: Motion) -> tuple[bool, ...]:
     """Per joint, whether it gets location curves: the root, and joints whose offset the clip moves."""
     skeleton = motion.skeleton
     animated = np.zeros(skeleton.n_joints, dtype=bool)
     animated[0] = True
     if motion.offsets is not None:
-        for j in range(1, skeleton.n_joints):
-            animated[j] = np.abs(motion.offsets[:, j] - skeleton.offsets[j]).max() > 1e-9
-    return animated
+        animated[1:] = np.abs(motion.offsets[:, 1:] - skeleton.offsets[1:]).max(axis=(0, 2)) > 1e-9
+    return tuple(animated.tolist())
 
 
-def _curve_values(motion: Motion, obj, animated: np.ndarray):
-    """The values ``(F,)`` of each F-curve of ``_channel_layout(motion.skeleton, animated)``, in order.
+def _curve_values(motion: Motion, obj, animated: tuple):
+    """The values ``(F,)`` of each F-curve of the clip's :func:`_channel_layout`, in order.
 
     Rotations are converted a block of joints at a time, as many as fit in
     :data:`_BLOCK_VALUES`: all joints of a short clip (a slider's rewrite
@@ -75,11 +78,11 @@ def _curve_values(motion: Motion, obj, animated: np.ndarray):
     temporaries stay in cache, and small however long the clip).
     """
     skeleton = motion.skeleton
-    to_bone, rest = _bone_turns(obj, skeleton)
     axes = axis_matrix(skeleton.up_axis)
+    to_bone, rest = _bone_turns(obj, skeleton, axes)
     # q_basis = c^* L c keeps L's w and turns L's vector part by c^*
     turns = quat_to_matrix(quat_conjugate(to_bone))
-    heads = to_blender_space(skeleton.rest_positions(), skeleton.up_axis)
+    heads = skeleton.rest_positions() @ axes.T  # in Blender's axes
     per_block = max(1, _BLOCK_VALUES // (4 * motion.n_frames))
     for first in range(0, skeleton.n_joints, per_block):
         joints = slice(first, min(first + per_block, skeleton.n_joints))
@@ -92,8 +95,7 @@ def _curve_values(motion: Motion, obj, animated: np.ndarray):
         basis *= np.where(basis[:1, :, :1] < 0, -1.0, 1.0)
         for j in range(joints.start, joints.stop):
             if j == 0:
-                yield from ((to_blender_space(motion.root_translation, skeleton.up_axis) - heads[0])
-                            @ rest[0]).T
+                yield from ((motion.root_translation @ axes.T - heads[0]) @ rest[0]).T
             elif animated[j]:
                 # R_j^T A (o_j(t) - o_j)
                 yield from rest[j].T @ axes @ (motion.offsets[:, j] - skeleton.offsets[j]).T
@@ -132,8 +134,9 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
     """
     _checked(obj, motion)
     animated = _animated_offsets(motion)
-    action = write_curves(obj, action, name or motion.name or "motion", _channel_layout(motion.skeleton, animated),
-                          _curve_values(motion, obj, animated), motion.n_frames, progress)
+    layout = _channel_layout(tuple(motion.skeleton.names), animated)
+    action = write_curves(obj, action, name or motion.name or "motion", layout, _curve_values(motion, obj, animated),
+                          motion.n_frames, progress)
     action[FPS_PROPERTY] = motion.fps
     action[SKELETON_ID_PROPERTY] = skeleton_fingerprint(motion.skeleton)
     store_timing(action, motion)
@@ -154,7 +157,7 @@ def overwrite_action_values(obj, motion: Motion, action) -> bool:
     if channels is None:
         return False
     animated = _animated_offsets(motion)
-    layout = _channel_layout(motion.skeleton, animated)
+    layout = _channel_layout(tuple(motion.skeleton.names), animated)
     fcurves = layout_curves(channels, layout)
     n_frames = motion.n_frames
     if len(fcurves) != len(layout) or any(
@@ -193,8 +196,8 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
     skeleton = skeleton_of(obj)
     action, curves, frames = action_curves(obj, action)
     n_frames, n_joints = len(frames), skeleton.n_joints
-    to_bone, rest = _bone_turns(obj, skeleton)
     axes = axis_matrix(skeleton.up_axis)
+    to_bone, rest = _bone_turns(obj, skeleton, axes)
     basis = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, n_joints, 1))
     locations = np.zeros((n_frames, n_joints, 3))
     has_location = np.zeros(n_joints, dtype=bool)
@@ -208,7 +211,7 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
             has_location[j] = True
     local = quat_multiply(quat_multiply(to_bone, quat_normalize(basis)), quat_conjugate(to_bone))
     # inverse of the root location R_0^T (A t - h_0), taking the head from the exact skeleton
-    heads = to_blender_space(skeleton.rest_positions(), skeleton.up_axis)
+    heads = skeleton.rest_positions() @ axes.T
     root_translation = (heads[0] + locations[:, 0] @ rest[0].T) @ axes
     offsets = None
     if np.any(has_location[1:]):

@@ -14,16 +14,20 @@ from . import rigify
 NAME_BYTES = 63
 
 
+def keyed_joints(result, pairs: dict) -> dict:
+    """``{joint: bone}`` of the retargeted ``result`` that take keys: the mapped joints and the root."""
+    keyed = set(pairs.values()) | {result.skeleton.names[0]}
+    return {n: n for n in result.skeleton.names if n in keyed}
+
+
 def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None, progress=None):
     """Key the retargeted ``result`` (mapped joints and the root) on ``target``: ``(Action, one line
     saying which bones took the keys and why)``."""
-    skeleton = result.skeleton
-    keyed = set(pairs.values()) | {skeleton.names[0]}
-    joints = [n for n in skeleton.names if n in keyed]
+    joints = keyed_joints(result, pairs)
     if rigify.is_generated_rig(target):
-        keys = rigify.solve(view_layer, target, result, joints, progress)
+        keys = rigify.solve(view_layer, target, result, list(joints), progress)
         return rigify.key_controls(target, keys, result.fps, action, name), rigify.summary(keys)
-    action = write_rig_action(target, result, {n: n for n in joints}, action=action, name=name)
+    action = write_rig_action(target, result, joints, action=action, name=name)
     return action, f"keys on its {len(joints)} mapped bones"
 
 

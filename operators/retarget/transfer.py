@@ -10,72 +10,40 @@ output's (its own contacts only where a mode's weights sum to 0 and no share can
 
 from __future__ import annotations
 
-import json
-
-import bpy
 import numpy as np
 
-from ...motion_tensor.analysis import source_frames
 from ...motion_tensor.errors import MotionTensorError
 from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, find_floor, fix_foot_skate, \
     foot_contacts
 from ...motion_tensor.quality import NEAR_FLOOR, motion_quality
 from ...motion_tensor.retarget import floor_on_target, retarget
-from ..names import LIVE_RETARGET_PROPERTY, WEIGHTS_PROPERTY
-from ..packed_model import scene_model
+from ..bridge.rig_actions import write_rig_action
+from ..names import LIVE_RETARGET_PROPERTY
 from . import rigify
 from .bone_maps import map_for, store_map
-from .keying import key_retarget
+from .keying import keyed_joints
 from .targets import in_metres, metres_per_unit, target_skeleton
 
-#: Model content hash -> its cells' foot contacts (one model is live at a time).
+#: The model's tensor (by id, kept alive with it) -> its cells' foot contacts (one model is live at a time).
 _contacts: dict = {}
 
 
-def _recorded_weights(action, tensor):
-    """The weight rows a synthesis keyed on ``action`` was made with (:data:`~..names.WEIGHTS_PROPERTY`),
-    or None when the Action holds none for ``tensor``'s labels."""
-    try:
-        recorded = json.loads(action[WEIGHTS_PROPERTY]) if action is not None and WEIGHTS_PROPERTY in action \
-            else None
-        if not isinstance(recorded, dict):
-            return None
-        return [[float(recorded.get(mode, {}).get(str(label), 0.0)) for label in tensor.labels[mode]]
-                for mode in tensor.natural_modes]
-    except (TypeError, ValueError, AttributeError):  # edited by hand: fall back to the sliders
-        return None
-
-
-def synthesis_contacts(scene, motion, action=None):
-    """Contacts of the synthesis shown on the synthesis target: its model's cells, weighted, on the model
-    frames its frames play (a blended timing's, the scene rate's); None where they cannot be taken.
-
-    The weights are the motion's own, else those ``action`` (the target's, read back as ``motion``) was
-    synthesized with, else the sliders'.
-    """
-    model = scene_model(scene)
-    key = scene.motion_tensor.model_hash
+def synthesis_contacts(synthesis):
+    """Contacts of a synthesis (:class:`..work.synthesis.Synthesis`): its model's cells weighted by its
+    weights, on the model frames its keys play; None where they cannot be taken."""
+    model = synthesis.model
+    key = id(model.tensor)
     if key not in _contacts:
         _contacts.clear()
-        _contacts[key] = cell_contacts(model.tensor)
-    weights = motion.metadata.get("weights")
-    if weights is not None:
-        weights = model.weight_rows(weights)
-    else:
-        weights = _recorded_weights(action, model.tensor)
-    if weights is None:
-        rows = {}
-        for item in scene.motion_tensor.weights:
-            rows.setdefault(item.mode, []).append(item.weight)
-        weights = [rows[mode] for mode in model.tensor.natural_modes]
-    contacts = _contacts[key]
-    # Frame k of the motion plays the aligned clips' frame source_frames[k] (fractional when retimed or
-    # keyed at another rate): it takes that frame's contacts.
-    frames = np.rint(source_frames(motion, model.tensor.fps)).astype(np.int64)
-    if len(frames) != motion.n_frames or (len(frames) and frames.max() >= contacts.shape[-2]):
+        _contacts[key] = (model.tensor, cell_contacts(model.tensor))  # the tensor kept: its id stays its own
+    contacts = _contacts[key][1]
+    # Key k plays the aligned clips' frame model_frames[k] (fractional when retimed or keyed at another
+    # rate): it takes that frame's contacts.
+    frames = np.rint(synthesis.model_frames).astype(np.int64)
+    if len(frames) != synthesis.motion.n_frames or (len(frames) and frames.max() >= contacts.shape[-2]):
         return None
     try:
-        return blended_contacts(contacts, weights)[frames]
+        return blended_contacts(contacts, model.weight_rows(synthesis.weights))[frames]
     except MotionTensorError:  # a mode's weights sum to 0 (extrapolation): no share of cells to take
         return None
 
@@ -134,29 +102,26 @@ def feet_summary(before, after, metres_per_unit: float = 1.0) -> str:
             f"{height(after)} {height_unit}")
 
 
-def follow_synthesis(scene, motion) -> None:
-    """The live path's retarget: key the freshly synthesized ``motion`` on the retarget target, in place.
+def follow(scene, synthesis) -> None:
+    """The live path's retarget: key the freshly keyed ``synthesis`` on the Retarget panel's rig, its
+    live Action rewritten in place (ValueError, LookupError: the Actions stay as they were).
 
-    Property updates cannot report, so a failure is printed and the Action stays as it was.  A
-    generated Rigify rig is left alone: its keys are solved by evaluating the rig, a few seconds for
+    A generated Rigify rig is left alone: its keys are solved by evaluating the rig, a few seconds for
     a clip, so Retarget is pressed again after the sliders moved (its report says so).
     """
     settings = scene.motion_tensor
     target, source = settings.retarget.target, settings.target
     if target is None or source is None or target == source or rigify.is_generated_rig(target):
         return
-    try:
-        skeleton = target_skeleton(target)
-        pairs, how = map_for(scene, source, target, motion.skeleton, skeleton)
-        if how is not None:
-            store_map(scene, source, target, pairs, how)
-        result, _, _ = retargeted(motion, skeleton, pairs, synthesis_contacts(scene, motion),
-                                  settings.retarget.fix_feet, measure=False,
-                                  metres_per_unit=metres_per_unit(scene, target))
-        shown = target.animation_data.action if target.animation_data else None
-        action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
-        action, _ = key_retarget(bpy.context.view_layer, target, result, pairs,
-                                 f"{source.name} Live -> {target.name}", action)
-        action[LIVE_RETARGET_PROPERTY] = target.name
-    except (ValueError, LookupError) as error:
-        print(f"MotionTensor: live retarget onto {target.name} failed: {error}")
+    skeleton = target_skeleton(target)
+    pairs, how = map_for(scene, source, target, synthesis.motion.skeleton, skeleton)
+    if how is not None:
+        store_map(scene, source, target, pairs, how)
+    result, _, _ = retargeted(synthesis.motion, skeleton, pairs, synthesis_contacts(synthesis),
+                              settings.retarget.fix_feet, measure=False,
+                              metres_per_unit=metres_per_unit(scene, target))
+    shown = target.animation_data.action if target.animation_data else None
+    action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
+    action = write_rig_action(target, result, keyed_joints(result, pairs), action=action,
+                              name=f"{source.name} Live -> {target.name}")
+    action[LIVE_RETARGET_PROPERTY] = target.name

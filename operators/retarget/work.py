@@ -18,6 +18,7 @@ from ..bridge.clip_actions import motion_from_action
 from ..bridge.rig_actions import rig_motion_from_action
 from ..bridge.timing import at_scene_rate
 from ..scene_change import fit_scene_range, output_path
+from ..work.synthesis import shown_synthesis
 from . import rigify
 from .bone_maps import map_for, source_of_map, store_map
 from .keying import key_retarget, push_to_nla, shortened_name
@@ -35,7 +36,7 @@ def retarget_onto(operator, context) -> None:
     motion = at_scene_rate(motion_from_action(source, shown), scene)
     skeleton = target_skeleton(target)
     pairs, how = map_for(scene, source, target, motion.skeleton, skeleton)
-    contacts = synthesis_contacts(scene, motion, shown) if is_synthesis(scene, source) else None
+    contacts = synthesis_contacts(shown_synthesis(scene, motion, shown)) if is_synthesis(scene, source) else None
     units = metres_per_unit(scene, target)
     result, before, after = retargeted(motion, skeleton, pairs, contacts, operator.fix_feet, metres_per_unit=units)
     previous = target.animation_data.action if target.animation_data else None

@@ -20,17 +20,17 @@ for the sliders' weights on the Action the target shows and reports it.
 
 from __future__ import annotations
 
-from ...motion_tensor.analysis import add, classify, project, transfer
-from ...motion_tensor.analysis import classification_checks as computed
+from ...motion_tensor.analysis import add, classify, project, source_frames, transfer
 from ...motion_tensor.formats.naming import label_from_text
 from ..bridge.clip_actions import motion_from_action, write_action
 from ..bridge.timing import at_scene_rate
 from ..names import CONFIDENCE_PROPERTY, NATURAL_MODES
-from ..packed_model import scene_model, store_model, working_model
+from ..packed_model import classification_checks, scene_model, store_model, working_model
 from ..weights import outside_hull, weights_of
 from .model import sparse_keys_warning
 from .model_state import show_model
-from .synthesis import ensure_target, estimated_error, key_estimated_error, show_result, synthesis_at_scene_rate
+from .synthesis import (Synthesis, ensure_target, estimated_error, key_estimated_error, show_result,
+                        synthesis_at_scene_rate)
 
 
 def active_clip(scene):
@@ -46,20 +46,6 @@ def active_clip(scene):
 
 def clip_motion(clip):
     return motion_from_action(clip.armature, clip.action, name=clip.name)
-
-
-#: (model hash, ranks) -> the model's classification checks, made by the first Analyse Clip.
-_checks: dict[tuple, object] = {}
-
-
-def classification_checks(scene, model):
-    """:func:`motion_tensor.analysis.classification_checks` of the scene's ``model``, cached."""
-    key = (scene.motion_tensor.model_hash, tuple(sorted(model.ranks.items())))
-    if key not in _checks:
-        if len(_checks) > 32:  # as the working models: ranks change while dragging
-            _checks.clear()
-        _checks[key] = computed(model)
-    return _checks[key]
 
 
 def described_labels(model, found, checks) -> str:
@@ -148,7 +134,7 @@ def show_confidence(operator, context) -> None:
         raise LookupError(f"{target.name} shows no synthesis: synthesize first")
     # the synthesis as the target keys it: its frames sit at fractional model frames
     motion = synthesis_at_scene_rate(scene, model, weights)
-    curve = estimated_error(scene, model, weights, motion)
+    curve = estimated_error(scene, Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action))
     key_estimated_error(scene, target, action, curve)
     extrapolated = outside_hull(weights)
     note = f"; {' and '.join(extrapolated)} weights extrapolate" if extrapolated else ""

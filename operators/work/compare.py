@@ -24,7 +24,7 @@ from .. import render
 from ..names import CAPTION_PROPERTY, NATURAL_MODES, ROLE_PROPERTY
 from ..packed_model import label_value, scene_model, scene_ranks, working_model
 from ..scene_change import match_scene_timing, output_location, remove_armature
-from .synthesis import ensure_target, synthesize_to
+from .synthesis import ensure_target, keyed_synthesis
 
 #: Height of the viewport captions' letters, metres.
 CAPTION_HEIGHT = 0.08
@@ -196,7 +196,7 @@ def _stills_job(context, path: str, frames: str, resolution: int):
     target = scene.motion_tensor.target
     if target is None or target.animation_data is None or target.animation_data.action is None:
         target = ensure_target(context, scene_model(scene))
-        synthesize_to(scene, target)
+        keyed_synthesis(scene, target)
     panels = [[original, reconstruction], [target]] if len(figures) == 1 else [[original], [reconstruction], [target]]
 
     def run(progress):

@@ -1,22 +1,22 @@
 """Synthesis: the sliders' motion keyed on the target, its estimated error and quality, and Synthesize.
 
-:func:`synthesize_to` turns the sliders into a motion of the scene's model at
+:func:`keyed_synthesis` turns the sliders into a motion of the scene's model at
 the Model panel's ranks and keys it on the target armature at the scene's
 frame rate (resampled when that is not the model's, so that it plays at its
 speed), with its estimated error per keyed frame (leave-one-out,
 :func:`estimated_error`) as the target's custom property
 :data:`~..names.CONFIDENCE_PROPERTY` (an F-curve in the same Action, for the Graph
-Editor) and its mean and maximum in the scene state (for the Synthesis panel).  With Live on, the
-update callbacks of :mod:`..state` call :func:`synthesis_settings_changed` on every slider or rank
-change, which rewrites the target's live Action in place, the estimated
-error's F-curve included.  Every synthesis also measures what the animator sees in the motion as
-keyed (:func:`show_quality`: max pop, toe speed near the floor, lowest toe, against the model's
-roughest clip) for the Synthesis panel's quality line.
+Editor) and its mean and maximum in the scene state (for the Synthesis panel).  Every synthesis
+also measures what the animator sees in the motion as keyed (:func:`show_quality`: max pop, toe
+speed near the floor, lowest toe, against the model's roughest clip) for the Synthesis panel's
+quality line.  What it made is one :class:`Synthesis`, which the live path (:mod:`.live`) hands on
+to the user's rig; :func:`shown_synthesis` is the same value read back from the target's Action.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import bpy
 import numpy as np
@@ -24,17 +24,36 @@ import numpy as np
 from ...motion_tensor.analysis import confidence, source_frames
 from ...motion_tensor.errors import MotionTensorError
 from ...motion_tensor.quality import motion_quality
+from ...motion_tensor.skeleton import Motion
+from ...motion_tensor.tensor.model import MotionModel
 from ..bridge.armature import built_for
 from ..bridge.clip_actions import overwrite_action_values, write_action
 from ..bridge.keys import key_curve, remove_curve
 from ..bridge.timing import at_scene_rate
 from ..names import CONFIDENCE_PROPERTY, LIVE_PROPERTY, RESULT_PROPERTY, WEIGHTS_PROPERTY
-from ..packed_model import has_model, leave_one_out_errors, scene_model, working_model
+from ..packed_model import leave_one_out_errors, scene_model, working_model
 from ..render import display_armature
-from ..retarget.transfer import follow_synthesis
 from ..scene_change import fit_scene_range, scene_rate
 from ..weights import parse_weights, set_weights, weights_name, weights_of, zero_modes
-from .model_state import update_statistics
+
+#: Name of the Action the live sliders rewrite.
+LIVE_ACTION_NAME = "MotionTensor Live"
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """One synthesis as the target shows it: what the live path hands from the sliders to the user's rig."""
+
+    #: The model (at the Model panel's ranks) it is a motion of.
+    model: MotionModel
+    #: ``{mode: {label: weight}}``, labels as the model spells them.
+    weights: dict
+    #: The motion as keyed, at the scene's rate.
+    motion: Motion
+    #: The model frame each key plays (fractional for a blended timing or another scene rate).
+    model_frames: np.ndarray
+    #: The target's Action holding the keys.
+    action: object
 
 
 def ensure_target(context, model):
@@ -48,10 +67,10 @@ def ensure_target(context, model):
     return settings.target
 
 
-def synthesize_to(scene, target, action=None, name: str | None = None):
-    """Synthesize the sliders' motion on ``target`` at the scene's frame rate
-    (:func:`synthesis_at_scene_rate`): rewrite ``action`` in place, or make a new one.  Returns the
-    Action and the motion as keyed."""
+def keyed_synthesis(scene, target, action=None, name: str | None = None) -> Synthesis:
+    """The sliders' motion keyed on ``target`` at the scene's frame rate (:func:`synthesis_at_scene_rate`),
+    ``action`` rewritten in place (the live slider path) or a new one made, with its estimated error and
+    quality."""
     model = working_model(scene)
     weights = weights_of(scene, model)
     zero = zero_modes(weights)
@@ -59,14 +78,36 @@ def synthesize_to(scene, target, action=None, name: str | None = None):
         raise ValueError(f"all {' and '.join(zero)} weights are 0, which gives no motion (every joint at "
                          "its rest pose); give at least one entry of each mode a weight")
     motion = synthesis_at_scene_rate(scene, model, weights)
-    # An existing Action with the same F-curves gets new key values in place (the live slider path).
     shown = target.animation_data.action if target.animation_data else None
     if action is None or action != shown or not overwrite_action_values(target, motion, action):
         action = write_action(target, motion, action=action, name=name or weights_name(weights))
     action[WEIGHTS_PROPERTY] = json.dumps({m: {str(k): v for k, v in e.items()} for m, e in weights.items()})
-    _show_estimated_error(scene, model, weights, target, action, motion)
+    synthesis = Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action)
+    _show_estimated_error(scene, synthesis, target)
     show_quality(scene, motion)
-    return action, motion
+    return synthesis
+
+
+def _recorded_weights(action, model) -> dict | None:
+    """The weights a synthesis keyed on ``action`` was made with (:data:`~..names.WEIGHTS_PROPERTY`), labels
+    as ``model`` spells them, or None when the Action holds none for its labels (e.g. edited by hand)."""
+    try:
+        recorded = json.loads(action[WEIGHTS_PROPERTY])
+        weights = {mode: {label: float(recorded.get(mode, {}).get(str(label), 0.0))
+                          for label in model.tensor.labels[mode]} for mode in model.tensor.natural_modes}
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+    return weights if isinstance(recorded, dict) else None
+
+
+def shown_synthesis(scene, motion, action=None) -> Synthesis:
+    """The synthesis ``motion`` (read back from the target's ``action``, or the core's) is: its weights
+    the motion's own, else those ``action`` records, else the sliders'; on the model frames its keys
+    play."""
+    model = working_model(scene)
+    weights = motion.metadata.get("weights") or (_recorded_weights(action, model) if action is not None else None) \
+        or weights_of(scene, model)
+    return Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action)
 
 
 def synthesis_at_scene_rate(scene, model, weights: dict):
@@ -79,16 +120,11 @@ def synthesis_at_scene_rate(scene, model, weights: dict):
     return at_scene_rate(motion, scene)
 
 
-def estimated_error(scene, model, weights: dict, motion):
-    """The estimated error (degrees) of each frame of ``motion``, ``model``'s synthesis of ``weights``.
-
-    :func:`motion_tensor.analysis.confidence` from the model's cached
-    leave-one-out errors, on the model frames the motion's frames play
-    (:func:`motion_tensor.analysis.source_frames`: fractional ones for a
-    timing blend or a scene rate other than the model's).
-    """
-    return confidence(model, weights, leave_one_out_errors(scene, model),
-                      frame_positions=source_frames(motion, model.tensor.fps))
+def estimated_error(scene, synthesis: Synthesis):
+    """The estimated error (degrees) of each key of ``synthesis``: :func:`motion_tensor.analysis.confidence`
+    from its model's cached leave-one-out errors, on the model frames its keys play."""
+    return confidence(synthesis.model, synthesis.weights, leave_one_out_errors(scene, synthesis.model),
+                      frame_positions=synthesis.model_frames)
 
 
 def key_estimated_error(scene, target, action, curve) -> None:
@@ -103,16 +139,16 @@ def key_estimated_error(scene, target, action, curve) -> None:
     settings.reliability_note = ""
 
 
-def _show_estimated_error(scene, model, weights: dict, target, action, motion) -> None:
-    """The estimated error of ``motion`` keyed on ``target`` (:func:`key_estimated_error`), or why there is none."""
+def _show_estimated_error(scene, synthesis: Synthesis, target) -> None:
+    """The estimated error of ``synthesis`` keyed on ``target`` (:func:`key_estimated_error`), or why there is none."""
     try:
-        curve = estimated_error(scene, model, weights, motion)
+        curve = estimated_error(scene, synthesis)
     except MotionTensorError as error:   # e.g. no mode with several entries to leave out
         settings = scene.motion_tensor
         settings.reliability_frames, settings.reliability_note = 0, str(error)
-        remove_curve(action, f'["{CONFIDENCE_PROPERTY}"]')
+        remove_curve(synthesis.action, f'["{CONFIDENCE_PROPERTY}"]')
         return
-    key_estimated_error(scene, target, action, curve)
+    key_estimated_error(scene, target, synthesis.action, curve)
 
 
 def _figure(value) -> float:
@@ -168,11 +204,11 @@ def show_result(context, model):
     scene = context.scene
     target = ensure_target(context, model)
     if scene.motion_tensor.live:
-        action, _ = synthesize_to(scene, target, action=_live_action(target), name="MotionTensor Live")
+        action = keyed_synthesis(scene, target, action=live_action(target), name=LIVE_ACTION_NAME).action
         action[LIVE_PROPERTY] = target.name
         return target, action
     previous = next((a for a in bpy.data.actions if a.get(RESULT_PROPERTY) == target.name), None)
-    action, _ = synthesize_to(scene, target, action=previous)
+    action = keyed_synthesis(scene, target, action=previous).action
     action[RESULT_PROPERTY] = target.name
     action.name = weights_name(weights_of(scene, model))
     return target, action
@@ -188,51 +224,12 @@ def _same_synthesis(target, name: str):
     return action if action == shown or action.get(RESULT_PROPERTY) == target.name else None
 
 
-def _live_action(target):
-    """The Action the live sliders rewrite on ``target`` (kept when other Actions were shown)."""
+def live_action(target):
+    """The Action the live sliders rewrite on ``target`` (kept when other Actions were shown), or None."""
     current = target.animation_data.action if target.animation_data else None
     if current is not None and current.get(LIVE_PROPERTY) == target.name:
         return current
     return next((a for a in bpy.data.actions if a.get(LIVE_PROPERTY) == target.name), None)
-
-
-def synthesis_settings_changed(scene) -> None:
-    """Update callback of the weights, ranks and live toggle: rewrite the live target's Action.
-
-    Property updates cannot report to the user, so a failure is printed and
-    the Action stays as it was (the Synthesis panel shows why, e.g. a mode
-    whose weights are all 0).
-    """
-    settings = scene.motion_tensor
-    if not settings.live or settings.target is None or not has_model(scene):
-        return
-    target = settings.target
-    action = _live_action(target)
-    try:
-        if action is None:
-            action, motion = synthesize_to(scene, target, name="MotionTensor Live")
-            action[LIVE_PROPERTY] = target.name
-        else:
-            _, motion = synthesize_to(scene, target, action=action)
-    except (ValueError, LookupError) as error:
-        print(f"MotionTensor: live synthesis failed: {error}")
-        return
-    follow_synthesis(scene, motion)  # the user's rig, when the Retarget panel has one
-
-
-def ranks_changed(scene) -> None:
-    """Update callback of the Model panel's ranks: statistics at the new ranks, then the live target."""
-    if not has_model(scene):
-        return
-    for item in scene.motion_tensor.mode_ranks:
-        if item.rank > item.maximum:  # IntProperty limits are static: clamp to the mode's size here
-            item["rank"] = item.maximum
-    try:
-        update_statistics(scene, working_model(scene))
-    except (ValueError, LookupError) as error:
-        print(f"MotionTensor: cannot truncate the model: {error}")
-        return
-    synthesis_settings_changed(scene)
 
 
 def synthesize(operator, context) -> None:
@@ -243,6 +240,7 @@ def synthesize(operator, context) -> None:
         set_weights(scene, parse_weights(scene, operator.weights))
     target = ensure_target(context, model)
     name = operator.action_name or weights_name(weights_of(scene, working_model(scene)))
-    action, motion = synthesize_to(scene, target, action=_same_synthesis(target, name), name=name)
-    operator.report({'INFO'}, f"Synthesized {motion.n_frames} frames as {action.name!r} on {target.name}")
-    fit_scene_range(operator, scene, action)
+    synthesis = keyed_synthesis(scene, target, action=_same_synthesis(target, name), name=name)
+    operator.report({'INFO'}, f"Synthesized {synthesis.motion.n_frames} frames as {synthesis.action.name!r} on "
+                              f"{target.name}")
+    fit_scene_range(operator, scene, synthesis.action)

@@ -15,7 +15,7 @@ TOLERANCE = 1e-4
 
 def agreement(store, bridge, scene):
     """Largest rotation error between the live Action and the model at the sliders and ranks shown,
-    synthesized as the live sliders ask for it (``operators.work.synthesis.synthesize_to``: the target's
+    synthesized as the live sliders ask for it (``operators.work.synthesis.keyed_synthesis``: the target's
     skeleton, the scene's Blend Timing)."""
     settings = scene.motion_tensor
     model = store.working_model(scene)

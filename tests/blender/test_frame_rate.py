@@ -374,8 +374,8 @@ def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its
 
     contacts_of = operators.retarget.transfer.synthesis_contacts
 
-    def recorded(scene_, motion, action=None):
-        taken.append(contacts_of(scene_, motion, action))
+    def recorded(synthesis):
+        taken.append(contacts_of(synthesis))
         return taken[-1]
 
     work = importlib.import_module(operators.retarget.__name__ + ".work")  # imported by Retarget's execute

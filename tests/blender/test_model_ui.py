@@ -24,7 +24,7 @@ TOLERANCE = 1e-4
 
 def core_synthesis(scene, model, weights):
     """The core's synthesis as the Synthesize operator and the live sliders ask for it
-    (``operators.work.synthesis.synthesize_to``): on the target's skeleton, with the scene's Blend Timing."""
+    (``operators.work.synthesis.keyed_synthesis``): on the target's skeleton, with the scene's Blend Timing."""
     timing = scene.motion_tensor.blend_timing and model.tensor.warp_times is not None
     return model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=timing)
 

@@ -407,11 +407,15 @@ def test_the_live_contacts_follow_a_blended_timing(scene, registered):
     style = [w for w in settings.weights if w.mode == "style"]
     style[0].weight, style[1].weight = 0.9, 0.1
     weights = registered.operators.weights.weights_of(scene, model)
-    contacts_of = registered.operators.retarget.transfer.synthesis_contacts
+    shown = registered.operators.work.synthesis.shown_synthesis
+
+    def contacts_of(motion):
+        return registered.operators.retarget.transfer.synthesis_contacts(shown(scene, motion))
+
     timed = model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=True)
     aligned = model.synthesize(weights, skeleton=model.tensor.reference_skeleton)
     assert timed.n_frames != aligned.n_frames
-    on_timed, on_aligned = contacts_of(scene, timed), contacts_of(scene, aligned)
+    on_timed, on_aligned = contacts_of(timed), contacts_of(aligned)
     assert on_timed.shape == (timed.n_frames, 2) and on_aligned.shape == (aligned.n_frames, 2)
     assert np.array_equal(on_timed[[0, -1]], on_aligned[[0, -1]])
     assert abs(on_timed.mean() - on_aligned.mean()) < 0.1
@@ -421,7 +425,11 @@ def test_retarget_takes_the_contacts_of_the_weights_the_target_was_synthesized_w
     """Sliders moved with Live off leave the target's Action as it was: its feet are held as it was made."""
     settings = scene.motion_tensor
     rig = add_metarig()
-    contacts_of = registered.operators.retarget.transfer.synthesis_contacts
+    shown_synthesis = registered.operators.work.synthesis.shown_synthesis
+
+    def contacts_of(scene, motion, action=None):
+        return registered.operators.retarget.transfer.synthesis_contacts(shown_synthesis(scene, motion, action))
+
     bridge = registered.operators.bridge
     assert bpy.ops.motion_tensor.synthesize(weights='{"style": [1.0, 0.0]}') == {'FINISHED'}
     made = settings.target.animation_data.action
@@ -437,3 +445,31 @@ def test_retarget_takes_the_contacts_of_the_weights_the_target_was_synthesized_w
     style[0].weight, style[1].weight = 1.0, 0.0
     assert bpy.ops.motion_tensor.retarget(target=rig.name) == {'FINISHED'}
     assert (settings.retarget.skate_before, settings.retarget.skate_after) == first
+
+
+def test_a_live_retarget_that_fails_says_why_in_the_synthesis_panel(scene, capsys):
+    """Property updates cannot report: the live path's failure is kept in the scene and drawn under the
+    sliders, the rig's Action left as it was, until a change goes through again."""
+    from panel_layout import draw_panels
+    settings = scene.motion_tensor
+    assert bpy.ops.motion_tensor.synthesize(weights='{"style": [0.5, 0.5]}') == {'FINISHED'}
+    stick = bpy.data.objects.new("Stick", bpy.data.armatures.new("Stick"))  # one bone: no legs, arms or neck
+    bpy.context.scene.collection.objects.link(stick)
+    bpy.context.view_layer.objects.active = stick
+    bpy.ops.object.mode_set(mode='EDIT')
+    bone = stick.data.edit_bones.new("root")
+    bone.head, bone.tail = (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    bpy.ops.object.mode_set(mode='OBJECT')
+    settings.retarget.target = stick
+    settings.live = True
+    style = [w for w in settings.weights if w.mode == "style"]
+    style[0].weight, style[1].weight = 0.8, 0.2
+    assert settings.live_note.startswith("live retarget onto Stick failed: cannot map onto 'Stick'")
+    assert stick.animation_data is None or stick.animation_data.action is None
+    labels = [text for kind, text in draw_panels(("synthesis",)) if kind == "label"]
+    assert settings.live_note[:1].upper() + settings.live_note[1:] in labels
+    assert "live retarget onto Stick failed" in capsys.readouterr().out
+    settings.retarget.target = None
+    style[0].weight = 0.7   # the next change goes through: the note goes
+    assert settings.live_note == ""
+    assert not [text for kind, text in draw_panels(("synthesis",)) if kind == "label" and "failed" in text]

@@ -66,7 +66,7 @@ def test_a_rebuild_with_live_on_refreshes_the_live_action_and_keeps_the_sliders(
     keyed = bridge.motion_from_action(settings.target)
     model = store.scene_model(scene)
     assert model.tensor.n_frames == 40
-    # as the live sliders ask for it (operators.work.synthesis.synthesize_to): the scene's Blend Timing
+    # as the live sliders ask for it (operators.work.synthesis.keyed_synthesis): the scene's Blend Timing
     timing = settings.blend_timing and model.tensor.warp_times is not None
     expected = model.synthesize({"style": {"grabHighR": 1.0, "depositFloorR": 0.0}},
                                 skeleton=model.tensor.reference_skeleton, timing=timing)
@@ -90,7 +90,7 @@ def test_live_sliders_with_blend_timing_change_the_length_and_keep_the_curves(sc
         assert settings.target.animation_data.action == action
         keyed = bridge.motion_from_action(settings.target)
         model = store.scene_model(scene)
-        # as the live sliders ask for it (operators.work.synthesis.synthesize_to)
+        # as the live sliders ask for it (operators.work.synthesis.keyed_synthesis)
         expected = model.synthesize({"style": {"grabHighR": grab, "depositFloorR": 1.0 - grab}},
                                     skeleton=model.tensor.reference_skeleton, timing=True)
         assert keyed.n_frames == expected.n_frames
