@@ -8,6 +8,20 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from ..scene_change import EXTEND_SCENE_RANGE, SceneChange
 
 
+class _BetweenArmatures:
+    """Operator mixin: the source armature (MotionTensor's) and the target (the user's) a map pairs."""
+
+    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
+    target: StringProperty(name="Target", description="Default: the Retarget panel's")
+
+
+class _BoneMapFile:
+    """Operator mixin: a bone map preset's file (JSON)."""
+
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
+
+
 class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
     """Retarget the source armature's motion onto your own armature as a new Action"""
 
@@ -31,15 +45,12 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
         return change.result
 
 
-class MOTION_TENSOR_OT_find_bone_map(bpy.types.Operator):
+class MOTION_TENSOR_OT_find_bone_map(_BetweenArmatures, bpy.types.Operator):
     """Pair the source armature's joints with the target's bones (names, then the rig's shape)"""
 
     bl_idname = "motion_tensor.find_bone_map"
     bl_label = "Find Bone Map"
     bl_options = {'REGISTER', 'UNDO'}
-
-    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
-    target: StringProperty(name="Target", description="Default: the Retarget panel's")
 
     def execute(self, context):
         from . import work
@@ -48,17 +59,12 @@ class MOTION_TENSOR_OT_find_bone_map(bpy.types.Operator):
         return change.result
 
 
-class MOTION_TENSOR_OT_load_bone_map(bpy.types.Operator, ImportHelper):
+class MOTION_TENSOR_OT_load_bone_map(_BetweenArmatures, _BoneMapFile, bpy.types.Operator, ImportHelper):
     """Load a bone map preset (JSON) for the source armature and the retarget target"""
 
     bl_idname = "motion_tensor.load_bone_map"
     bl_label = "Load Bone Map"
     bl_options = {'REGISTER', 'UNDO'}
-
-    filename_ext = ".json"
-    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
-    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
-    target: StringProperty(name="Target", description="Default: the Retarget panel's")
 
     def execute(self, context):
         from . import work
@@ -67,15 +73,12 @@ class MOTION_TENSOR_OT_load_bone_map(bpy.types.Operator, ImportHelper):
         return change.result
 
 
-class MOTION_TENSOR_OT_save_bone_map(bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_save_bone_map(_BoneMapFile, bpy.types.Operator, ExportHelper):
     """Save the Retarget panel's bone map as a JSON preset"""
 
     bl_idname = "motion_tensor.save_bone_map"
     bl_label = "Save Bone Map"
     bl_options = {'REGISTER'}
-
-    filename_ext = ".json"
-    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
 
     def execute(self, context):
         from . import work
