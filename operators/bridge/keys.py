@@ -103,31 +103,21 @@ def _new_linear_fcurve(channels, data_path: str, index: int, group_name: str, ke
     return fcurve
 
 
-def _resize_keys(fcurve, n_keys: int) -> None:
-    """Give ``fcurve`` ``n_keys`` keyframes (values left for :func:`_fill_keys`)."""
-    points = fcurve.keyframe_points
-    if len(points) > n_keys:
-        points.clear()  # one C call; removing the surplus one by one costs a call per key
-    if len(points) < n_keys:
-        points.add(n_keys - len(points))
+def rewrite_keys(fcurve, keys: np.ndarray) -> None:
+    """``keys`` (N, 2), frames increasing, as ``fcurve``'s N linear keys, in place (e.g. every slider move).
 
-
-def _fill_keys(fcurve, keys: np.ndarray) -> None:
-    """``keys`` (N, 2), frames increasing, as the N keys ``fcurve`` has, linear.
-
-    No ``fcurve.update()``: with frames in order it would only recompute the
-    Bezier handles, which linear keys do not use and Blender's editors
-    recompute when they make keys Bezier or move them.
+    Keys are added or cleared to make N (clearing is one C call; removing the surplus one by one costs
+    a call per key).  No ``fcurve.update()``: with frames in order it would only recompute the Bezier
+    handles, which linear keys do not use and Blender's editors recompute when they make keys Bezier
+    or move them.
     """
     points = fcurve.keyframe_points
+    if len(points) > len(keys):
+        points.clear()
+    if len(points) < len(keys):
+        points.add(len(keys) - len(points))
     points.foreach_set("co", np.ascontiguousarray(keys, dtype=np.float32).ravel())
     points.foreach_set("interpolation", np.full(len(keys), _LINEAR, dtype=np.int32))
-
-
-def rewrite_keys(fcurve, keys: np.ndarray) -> None:
-    """``keys`` (N, 2), frames increasing, as ``fcurve``'s N linear keys, in place (e.g. every slider move)."""
-    _resize_keys(fcurve, len(keys))
-    _fill_keys(fcurve, keys)
 
 
 def frame_keys(n_frames: int) -> np.ndarray:
@@ -195,8 +185,7 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
         for done, ((path, index, group), curve_values) in enumerate(zip(layout, values), 1):
             keys[:, 1] = curve_values
             if in_place:
-                _resize_keys(fcurves[done - 1], n_frames)
-                _fill_keys(fcurves[done - 1], keys)
+                rewrite_keys(fcurves[done - 1], keys)
             else:
                 _new_linear_fcurve(channels, path, index, group, keys)
             if progress is not None:
