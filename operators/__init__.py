@@ -1,9 +1,9 @@
 """Blender operators of MotionTensor, one module per user task, and the scene state they share.
 
 The operator modules (:mod:`.clips`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`,
-:mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retarget.operators`)
+:mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retargeting`)
 import only ``bpy``, :mod:`.names`, :mod:`.state` and :mod:`.scene_change`; each ``execute``
-imports the module that does its work (:mod:`.work`, :mod:`.retarget`) when it runs, as
+imports the module of :mod:`.work` that does its work when it runs, as
 io_anim_bvh does, so registering imports no core.  Below the work: :mod:`.bridge` (the one
 converter between core Motions and armatures/Actions), :mod:`.render`, :mod:`.packed_model` (the
 model in the .blend) and :mod:`.scene_change` (all or nothing); :mod:`.names` at the bottom.
@@ -11,11 +11,10 @@ model in the .blend) and :mod:`.scene_change` (all or nothing); :mod:`.names` at
 
 import bpy
 
-from . import analysis, clip_list, clips, compare, features, model, packed_model, rating, state, synthesis
-from .retarget import operators as retarget_operators
+from . import analysis, clip_list, clips, compare, features, model, packed_model, rating, retargeting, state, synthesis
 
 classes = (state.classes + clips.classes + clip_list.classes + features.classes + model.classes + synthesis.classes
-           + compare.classes + rating.classes + retarget_operators.classes + analysis.classes)
+           + compare.classes + rating.classes + retargeting.classes + analysis.classes)
 
 
 def register():

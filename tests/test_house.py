@@ -184,7 +184,7 @@ def test_operator_modules_import_blender_names_state_and_scene_change_only():
     """An operator module imports ``bpy``, the names, the state and the scene-change helper at its
     top, so that registering imports no work and no core (io_anim_bvh's ``__init__.py``)."""
     modules = _operator_modules()
-    assert {"ext.operators.clips", "ext.operators.model", "ext.operators.retarget.operators"} <= set(modules)
+    assert {"ext.operators.clips", "ext.operators.model", "ext.operators.retargeting"} <= set(modules)
     extra = {name: sorted(_top_level_imports(name, path) - OPERATOR_MODULE_IMPORTS) for name, path in modules.items()}
     assert {name: found for name, found in extra.items() if found} == {}
     # the state holds the PropertyGroups every module reads: it imports Blender and the names alone

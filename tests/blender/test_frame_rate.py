@@ -378,7 +378,7 @@ def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its
         taken.append(contacts_of(synthesis))
         return taken[-1]
 
-    work = importlib.import_module(operators.retarget.__name__ + ".work")  # imported by Retarget's execute
+    work = importlib.import_module(operators.__name__ + ".work.retarget")  # imported by Retarget's execute
     for taker in (work, operators.retarget.transfer):  # Retarget, the live path
         monkeypatch.setattr(taker, "synthesis_contacts", recorded)
     model = operators.packed_model.scene_model(scene)

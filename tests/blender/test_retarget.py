@@ -232,7 +232,7 @@ def test_a_retarget_failing_after_it_stored_the_map_puts_the_retarget_settings_b
         False, 0.25, 0.125, 3
     other = add_metarig()
     before = retarget_settings(scene)
-    operators = importlib.import_module(registered.operators.retarget.__name__ + ".work")  # Retarget's work
+    operators = importlib.import_module(registered.operators.__name__ + ".work.retarget")  # Retarget's work
     store_map = operators.store_map
 
     def store_then_fail(*arguments, **keywords):

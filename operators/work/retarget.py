@@ -2,7 +2,7 @@
 
 The source is an armature MotionTensor made (a clip's, or the synthesis target), its Action read
 at the scene's frame rate (resampled when it was keyed at another), so the retarget's keys play at
-its speed too; the target any armature (:mod:`.targets`).  Retarget reports which bones took the
+its speed too; the target any armature (:mod:`..retarget.targets`).  Retarget reports which bones took the
 keys and why, and the feet as an onlooker sees them.
 """
 
@@ -17,13 +17,13 @@ from ..bridge.axes import y_up_skeleton
 from ..bridge.clip_actions import motion_from_action
 from ..bridge.rig_actions import rig_motion_from_action
 from ..bridge.timing import at_scene_rate
+from ..retarget import rigify
+from ..retarget.bone_maps import map_for, source_of_map, store_map
+from ..retarget.keying import key_retarget, push_to_nla, shortened_name
+from ..retarget.targets import is_synthesis, metres_per_unit, playing_action, source_of, target_of, target_skeleton
+from ..retarget.transfer import feet_summary, retargeted, synthesis_contacts
 from ..scene_change import fit_scene_range, output_path
-from ..work.synthesis import shown_synthesis
-from . import rigify
-from .bone_maps import map_for, source_of_map, store_map
-from .keying import key_retarget, push_to_nla, shortened_name
-from .targets import is_synthesis, metres_per_unit, playing_action, source_of, target_of, target_skeleton
-from .transfer import feet_summary, retargeted, synthesis_contacts
+from .synthesis import shown_synthesis
 
 
 def retarget_onto(operator, context) -> None:

@@ -1,11 +1,12 @@
-"""The Retarget panel's operators: a clip or the synthesized motion on the user's own armature, and
-its bone map presets.  Each ``execute`` runs :mod:`.work` (imported when it runs)."""
+"""Retargeting: the Retarget panel's operators, a clip or the synthesized motion on the user's own
+armature, and its bone map presets.  Each ``execute`` runs :mod:`.work.retarget` (imported when it
+runs), which uses :mod:`.retarget`."""
 
 import bpy
 from bpy.props import BoolProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from ..scene_change import EXTEND_SCENE_RANGE, SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, SceneChange
 
 
 class _BetweenArmatures:
@@ -39,9 +40,9 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
     match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
 
     def execute(self, context):
-        from . import work
+        from .work import retarget
         with SceneChange(self, context, "Cannot retarget") as change:
-            work.retarget_onto(self, context)
+            retarget.retarget_onto(self, context)
         return change.result
 
 
@@ -53,9 +54,9 @@ class MOTION_TENSOR_OT_find_bone_map(_BetweenArmatures, bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        from . import work
+        from .work import retarget
         with SceneChange(self, context, "Cannot map the bones") as change:
-            work.find_map(self, context)
+            retarget.find_map(self, context)
         return change.result
 
 
@@ -67,9 +68,9 @@ class MOTION_TENSOR_OT_load_bone_map(_BetweenArmatures, _BoneMapFile, bpy.types.
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        from . import work
+        from .work import retarget
         with SceneChange(self, context, "Cannot load the bone map") as change:
-            work.load_map(self, context)
+            retarget.load_map(self, context)
         return change.result
 
 
@@ -81,9 +82,9 @@ class MOTION_TENSOR_OT_save_bone_map(_BoneMapFile, bpy.types.Operator, ExportHel
     bl_options = {'REGISTER'}
 
     def execute(self, context):
-        from . import work
+        from .work import retarget
         with SceneChange(self, context, "Cannot save the bone map") as change:
-            work.save_map(self, context)
+            retarget.save_map(self, context)
         return change.result
 
 
@@ -99,9 +100,9 @@ class MOTION_TENSOR_OT_export_retarget_bvh(bpy.types.Operator, ExportHelper):
     target: StringProperty(name="Target", description="Armature to export (default: the Retarget panel's)")
 
     def execute(self, context):
-        from . import work
+        from .work import retarget
         with SceneChange(self, context, "Cannot export the retargeted BVH") as change:
-            work.export_bvh(self, context)
+            retarget.export_bvh(self, context)
         return change.result
 
 
