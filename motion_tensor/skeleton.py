@@ -137,7 +137,8 @@ class Skeleton:
 
         Empty when both have the same joint names in the same order, the same
         parents and the same rotating joints (:meth:`rotating_joints`), which
-        is what a quaternion pose vector depends on; bone lengths may differ.
+        is what a quaternion pose vector depends on, and the same up axis (the
+        axes its rotations are in); bone lengths may differ.
         With ``channels``, the rotation channels of every joint must agree
         too (Euler-angle pose vectors depend on them).
 
@@ -161,6 +162,8 @@ class Skeleton:
         found = [f"joint {name!r} has parent {_parent_name(self, j)!r} in one skeleton, "
                  f"{_parent_name(other, j)!r} in the other"
                  for j, name in enumerate(self.names) if self.parents[j] != other.parents[j]]
+        if self.up_axis != other.up_axis:  # the same rotation is another turn in other axes
+            found.append(f"up axis {self.up_axis!r} in one skeleton, {other.up_axis!r} in the other")
         here, there = set(self.rotating_joints().tolist()), set(other.rotating_joints().tolist())
         found += [f"joint {self.names[j]!r} rotates in one skeleton only"
                   for j in sorted(here ^ there)]

@@ -1,6 +1,6 @@
 """Blender operators of MotionTensor, one module per user task, and the scene state they share.
 
-The operator modules (:mod:`.clips`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`,
+The operator modules (:mod:`.clips`, :mod:`.actions`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`,
 :mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retargeting`)
 import only ``bpy``, :mod:`.names`, :mod:`.state` and :mod:`.scene_change`; each ``execute``
 imports the module of :mod:`.work` that does its work when it runs, as
@@ -11,10 +11,12 @@ model in the .blend) and :mod:`.scene_change` (all or nothing); :mod:`.names` at
 
 import bpy
 
-from . import analysis, clip_list, clips, compare, features, model, packed_model, rating, retargeting, state, synthesis
+from . import (
+    actions, analysis, clip_list, clips, compare, features, model, packed_model, rating, retargeting, state, synthesis,
+)
 
-classes = (state.classes + clips.classes + clip_list.classes + features.classes + model.classes + synthesis.classes
-           + compare.classes + rating.classes + retargeting.classes + analysis.classes)
+classes = (state.classes + clips.classes + actions.classes + clip_list.classes + features.classes + model.classes
+           + synthesis.classes + compare.classes + rating.classes + retargeting.classes + analysis.classes)
 
 
 def register():

@@ -60,6 +60,10 @@ class MotionTensorClip(bpy.types.PropertyGroup):
                                description="Repetition label (natural mode 'repetition'), e.g. 1, 2, 3")
     source_path: StringProperty(name="Source", subtype='FILE_PATH',
                                 description="File the clip was imported from")
+    source_armature: StringProperty(name="Source Armature",
+                                    description="Armature whose Action the clip was added from (Add Actions)")
+    source_action: StringProperty(name="Source Action",
+                                  description="Action the clip was added from (Add Actions)")
     fps: FloatProperty(name="FPS", min=0.0, description="Frames per second of the clip")
     frames: IntProperty(name="Frames", min=0, description="Number of frames of the clip")
     select: BoolProperty(name="Select", description="Selected for label editing")

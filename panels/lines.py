@@ -4,6 +4,7 @@ its clips', the rating session's progress.  Only reading, as the panels only dra
 from __future__ import annotations
 
 import math
+import os
 
 import bpy
 
@@ -27,6 +28,13 @@ def clip_timing(clip) -> str:
     if same_rate(keyed, clip.fps):
         return captured + ", keyed frame for frame"
     return captured + f", keyed at {keyed:.4g} fps"
+
+
+def clip_origin(clip) -> str:
+    """One line for the Clips panel: where the clip came from, a file or an armature's Action."""
+    if clip.source_action:
+        return f"From Action {clip.source_action!r} of {clip.source_armature!r}"
+    return f"From {os.path.basename(clip.source_path)}" if clip.source_path else "From no file"
 
 
 def scene_length(scene, metres: float, per: str = "") -> str:

@@ -12,7 +12,7 @@ from ..operators.names import CONFIDENCE_PROPERTY
 from ..operators.packed_model import has_model, unreadable_reason
 from ..operators.state import RATING_ITEMS, SESSION_RATING_ITEMS
 from ..operators.weights import outside_hull, zero_modes
-from .lines import clip_timing, quality_line, rougher_than_clips, session_status
+from .lines import clip_origin, clip_timing, quality_line, rougher_than_clips, session_status
 
 
 class MOTION_TENSOR_UL_clips(bpy.types.UIList):
@@ -65,9 +65,12 @@ class VIEW3D_PT_motion_tensor_clips(_MotionTensorPanel, bpy.types.Panel):
         layout.template_list(MOTION_TENSOR_UL_clips.bl_idname, "", settings, "clips",
                              settings, "active_clip_index", rows=4)
         if 0 <= settings.active_clip_index < len(settings.clips):
-            layout.label(text=clip_timing(settings.clips[settings.active_clip_index]), icon='TIME')
+            clip = settings.clips[settings.active_clip_index]
+            layout.label(text=clip_origin(clip), icon='FILE' if not clip.source_action else 'ACTION')
+            layout.label(text=clip_timing(clip), icon='TIME')
         row = layout.row(align=True)
         row.operator("motion_tensor.import_clips", text="Import", icon='IMPORT')
+        row.operator("motion_tensor.add_actions", text="Actions", icon='ACTION')
         row.operator("motion_tensor.set_labels", text="Labels", icon='SORTALPHA')
         row.operator("motion_tensor.remove_clip", text="", icon='REMOVE')
         row.operator("motion_tensor.clear_clips", text="", icon='X')

@@ -157,3 +157,6 @@ def test_layout_differences_name_every_mismatch():
                                                  "joints only in the other skeleton: c"]
     reordered = Skeleton(names=["root", "b", "a"], parents=[-1, 0, 1], offsets=np.zeros((3, 3)))
     assert plain.layout_differences(reordered) == ["the same joints in a different order"]
+    # an armature's clip (Blender's Z up) and a file's (Y up): the same rotation is another turn
+    z_up = Skeleton(**base, channels=plain.channels, up_axis="z")
+    assert plain.layout_differences(z_up) == ["up axis 'y' in one skeleton, 'z' in the other"]

@@ -220,23 +220,38 @@ def write_object_curves(obj, curves, fps: float, action=None, name: str | None =
     return action
 
 
-def action_curves(obj, action) -> tuple[object, dict, np.ndarray]:
-    """``(action, {(data_path, index): F-curve}, whole frames of its range)``; default: ``obj``'s."""
+def slot_channels(action, slot):
+    """The channels (``fcurves``) of ``action`` that animate through ``slot`` (4.4+: the first strip
+    holding a channelbag for it, None when none does; legacy actions: the action, ``slot`` None)."""
+    if not _SLOTTED_ACTIONS:
+        return action
+    return next((bag for layer in action.layers for strip in layer.strips
+                 if (bag := strip.channelbag(slot)) is not None), None)
+
+
+def action_curves(obj, action, slot=None) -> tuple[object, dict, np.ndarray]:
+    """``(action, {(data_path, index): F-curve}, whole frames of its range)``; default: ``obj``'s.
+
+    The curves are those of the slot :data:`SLOT_NAME` (every Action MotionTensor keys), or of
+    ``slot`` when given (a user's Action, 4.4+).
+    """
     if action is None:
         action = obj.animation_data.action if obj.animation_data else None
         if action is None:
             raise ValueError(f"armature {obj.name!r} has no Action assigned")
-    channels, _ = action_channels(action)
+    channels = action_channels(action)[0] if slot is None else slot_channels(action, slot)
     curves = {} if channels is None else {(fc.data_path, fc.array_index): fc for fc in channels.fcurves}
     if not curves:
-        raise ValueError(f"action {action.name!r} has no F-curves for slot {SLOT_NAME!r}")
+        slot_name = SLOT_NAME if slot is None else slot.name_display
+        raise ValueError(f"action {action.name!r} has no F-curves for slot {slot_name!r}")
     start, end = action.frame_range
     return action, curves, np.arange(int(round(start)), int(round(end)) + 1, dtype=float)
 
 
 def sampled(curves: dict, frames: np.ndarray, path: str, size: int, default) -> np.ndarray | None:
-    """``(F, size)`` values of the F-curves ``(path, 0 .. size-1)`` at ``frames`` (linear between keys,
-    ``default`` where a component has no curve), or None when none of them exists."""
+    """``(F, size)`` values of the F-curves ``(path, 0 .. size-1)`` at ``frames`` (their keys when they
+    are on those frames, else the curves evaluated there; ``default`` where a component has no
+    curve), or None when none of them exists."""
     found = [curves.get((path, i)) for i in range(size)]
     if not any(found):
         return None
@@ -245,5 +260,8 @@ def sampled(curves: dict, frames: np.ndarray, path: str, size: int, default) -> 
         if fcurve is not None and len(fcurve.keyframe_points):
             co = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
             fcurve.keyframe_points.foreach_get("co", co)
-            out[:, i] = np.interp(frames, co[0::2], co[1::2])
+            if len(co) == 2 * len(frames) and np.allclose(co[0::2], frames, rtol=0.0, atol=1e-3):
+                out[:, i] = co[1::2]  # a key on every frame sampled (every Action MotionTensor keys)
+            else:  # keys between the frames (a simplified FBX bake, hand keys): the curve as Blender plays it
+                out[:, i] = [fcurve.evaluate(frame) for frame in frames]
     return out

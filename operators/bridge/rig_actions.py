@@ -101,7 +101,7 @@ def _rest_turns(obj, bone_names: list[str]) -> np.ndarray:
     return matrix_to_quat(bone_matrices(bones)[[bones.find(n) for n in bone_names], :3, :3])
 
 
-def _rotation_curves(mode: str, basis: np.ndarray) -> tuple[str, np.ndarray]:
+def rotation_curves(mode: str, basis: np.ndarray) -> tuple[str, np.ndarray]:
     """``(property, values (F, n))`` of basis quaternions ``(F, 4)`` in a pose bone's rotation mode."""
     if mode in _EULER_ORDERS:  # Blender's 'XYZ' turns about X first: scipy's extrinsic "xyz"
         angles = np.empty((len(basis), 3))
@@ -176,7 +176,7 @@ def write_pose_action(obj, rotations: dict, locations: dict, fps: float, action=
         if bone in locations:
             layout += [(bone_path(bone, "location"), i, bone) for i in range(3)]
             values += list(np.asarray(locations[bone]).T)
-        prop, curves = _rotation_curves(obj.pose.bones[bone].rotation_mode, basis)
+        prop, curves = rotation_curves(obj.pose.bones[bone].rotation_mode, basis)
         layout += [(bone_path(bone, prop), i, bone) for i in range(curves.shape[1])]
         values += list(curves.T)
     for path, index, group, value in extra_curves:
@@ -187,11 +187,16 @@ def write_pose_action(obj, rotations: dict, locations: dict, fps: float, action=
     return action
 
 
-def rig_motion_from_action(obj, skeleton: Skeleton, controls=None, action=None, name: str | None = None) -> Motion:
+def rig_motion_from_action(obj, skeleton: Skeleton, controls=None, action=None, name: str | None = None,
+                           slot=None, frames=None) -> Motion:
     """The Motion an Action poses on any armature, on its :func:`armature_skeleton`: the inverse of
-    :func:`write_rig_action` (``L_j = R_c Basis_c R_c^T``; joints without curves keep the rest)."""
+    :func:`write_rig_action` (``L_j = R_c Basis_c R_c^T``; joints without curves keep the rest).
+
+    ``slot``: the Action's slot to read (default MotionTensor's, :func:`.keys.action_curves`);
+    ``frames``: the frames to sample (default the whole frames of the Action's range)."""
     controls = {n: n for n in skeleton.names} if controls is None else dict(controls)
-    action, curves, frames = action_curves(obj, action)
+    action, curves, whole_frames = action_curves(obj, action, slot)
+    frames = whole_frames if frames is None else np.asarray(frames, dtype=float)
     joints = [j for j, n in enumerate(skeleton.names) if n in controls]
     bone_names = [controls[skeleton.names[j]] for j in joints]
     rest = _rest_turns(obj, bone_names)
