@@ -116,6 +116,7 @@ def built_blend(extension, mocap_dir, tmp_path_factory):
     """A .blend holding the 8 imported clips of ``model_clips`` and the model built from them."""
     from model_clips import import_clips
     bpy.ops.wm.read_homefile(use_empty=True)
+    _ensure_enabled()  # session fixtures come first: an earlier test's factory reset may have disabled it
     import_clips(mocap_dir)
     assert bpy.ops.motion_tensor.build_model() == {'FINISHED'}
     path = tmp_path_factory.mktemp("model") / "built.blend"
