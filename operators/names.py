@@ -49,3 +49,10 @@ ROLE_PROPERTY = "motion_tensor_role"
 CAPTION_PROPERTY = "motion_tensor_caption"
 #: Custom properties the feature Empty carries, animated: COM acceleration per Blender axis (m/s^2).
 COM_ACCELERATION_PROPERTIES = ("com_acceleration_x", "com_acceleration_y", "com_acceleration_z")
+
+# --- root motion and clips from any armature ---
+#: Action custom property holding the armature object's transform (16 numbers, row by row) before
+#: the Action's root motion ('OBJECT') keyed the object: where the object goes back to without it.
+OBJECT_BASE_PROPERTY = "motion_tensor_object_base"
+#: Blender's F-curve group of an object's own transform keys.
+OBJECT_TRANSFORMS_GROUP = "Object Transforms"

@@ -3,10 +3,10 @@ armature, and its bone map presets.  Each ``execute`` runs :mod:`.work.retarget`
 runs), which uses :mod:`.retarget`."""
 
 import bpy
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import EXTEND_SCENE_RANGE, SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, SceneChange
 
 
 class _BetweenArmatures:
@@ -37,6 +37,7 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
                            description="Hold each foot where it lands while in contact (the source's contacts)")
     use_nla: BoolProperty(name="Push to NLA", default=False,
                           description="Add the result as an NLA strip instead of replacing the active action")
+    root_motion: EnumProperty(**ROOT_MOTION)
     match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
 
     def execute(self, context):

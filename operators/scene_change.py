@@ -91,6 +91,15 @@ EXTEND_SCENE_RANGE = {"name": "Match Scene Timing", "default": True,
                                      "(off: keep the range, and warn that playback and renders cut the result)"}
 
 
+#: Retarget's, Synthesize's and Batch Retarget's: where the root's travel goes (motion_tensor.root_motion).
+ROOT_MOTION = {"name": "Root Motion", "default": 'KEEP', "items": [
+    ('KEEP', "Keep", "The root bone travels as captured"),
+    ('IN_PLACE', "In Place", "Horizontal travel removed from the root, its height and heading kept: a loop "
+                             "that walks on the spot, for engines that move the character"),
+    ('OBJECT', "On the Object", "Horizontal travel and heading keyed on the armature object, the root bone "
+                                "staying over it (root motion for game engines)")]}
+
+
 def scene_rate(scene) -> float:
     """The scene's frame rate, ``render.fps / render.fps_base``."""
     return scene.render.fps / scene.render.fps_base

@@ -5,9 +5,9 @@ starts at the update callbacks of :mod:`.state`.
 """
 
 import bpy
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, StringProperty
 
-from .scene_change import EXTEND_SCENE_RANGE, SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, SceneChange
 from .state import NeedsModel
 
 
@@ -25,6 +25,7 @@ class MOTION_TENSOR_OT_synthesize(NeedsModel, bpy.types.Operator):
                     'first (entries of a named mode not given get 0)')
     action_name: StringProperty(name="Action Name", options={'SKIP_SAVE'},
                                 description="Name of the new Action (default: after the weights)")
+    root_motion: EnumProperty(**ROOT_MOTION)
     match_scene_timing: BoolProperty(**EXTEND_SCENE_RANGE)
 
     def execute(self, context):

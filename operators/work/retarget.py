@@ -12,9 +12,11 @@ import bpy
 
 from ...motion_tensor.formats.bvh import save_bvh
 from ...motion_tensor.retarget import find_bone_map, load_bone_map, retarget, save_bone_map
+from ...motion_tensor.root_motion import root_motion
 from ..bridge.armature import skeleton_of
 from ..bridge.axes import y_up_skeleton
 from ..bridge.clip_actions import motion_from_action
+from ..bridge.object_motion import key_object_motion, object_base, root_motion_clause
 from ..bridge.rig_actions import rig_motion_from_action
 from ..bridge.timing import at_scene_rate
 from ..retarget import rigify
@@ -42,13 +44,16 @@ def retarget_onto(operator, context) -> None:
     previous = target.animation_data.action if target.animation_data else None
     previous_slot = getattr(target.animation_data, "action_slot", None) if previous is not None else None
     name = shortened_name(f"{motion.name} -> {target.name}")
+    base = object_base(target)  # before the new Action plays: where the object stands without root motion
+    split = root_motion(result, operator.root_motion)
     window_manager = context.window_manager
     window_manager.progress_begin(0, 1)
     try:
-        action, keyed = key_retarget(context.view_layer, target, result, pairs, name,
+        action, keyed = key_retarget(context.view_layer, target, split.motion, pairs, name,
                                      progress=window_manager.progress_update)
     finally:
         window_manager.progress_end()
+    key_object_motion(target, action, split, base)
     pushed = push_to_nla(target, action, name, previous, previous_slot) if operator.use_nla else ""
     if how is not None:
         store_map(scene, source, target, pairs, how)
@@ -61,7 +66,8 @@ def retarget_onto(operator, context) -> None:
     live = "; the live sliders do not follow a generated rig: Retarget again after moving them" \
         if rigify.is_generated_rig(target) and is_synthesis(scene, source) else ""
     operator.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
-                              f" ({len(pairs)} bones mapped, {keyed}; {feet}{live}{pushed})")
+                              f" ({len(pairs)} bones mapped, {keyed}; {feet}{live}{pushed})"
+                              + root_motion_clause(operator.root_motion))
     fit_scene_range(operator, scene, action)
 
 

@@ -29,6 +29,7 @@ from ...motion_tensor.tensor.model import MotionModel
 from ..bridge.armature import built_for
 from ..bridge.clip_actions import overwrite_action_values, write_action
 from ..bridge.keys import key_curve, remove_curve
+from ..bridge.object_motion import root_motion_clause, split_on_clip_armature
 from ..bridge.timing import at_scene_rate
 from ..names import CONFIDENCE_PROPERTY, LIVE_PROPERTY, RESULT_PROPERTY, WEIGHTS_PROPERTY
 from ..packed_model import leave_one_out_errors, scene_model, working_model
@@ -241,6 +242,7 @@ def synthesize(operator, context) -> None:
     target = ensure_target(context, model)
     name = operator.action_name or weights_name(weights_of(scene, working_model(scene)))
     synthesis = keyed_synthesis(scene, target, action=_same_synthesis(target, name), name=name)
+    split_on_clip_armature(target, synthesis.action, synthesis.motion, operator.root_motion)
     operator.report({'INFO'}, f"Synthesized {synthesis.motion.n_frames} frames as {synthesis.action.name!r} on "
-                              f"{target.name}")
+                              f"{target.name}" + root_motion_clause(operator.root_motion))
     fit_scene_range(operator, scene, synthesis.action)
