@@ -52,7 +52,7 @@ __all__ = [
     "load", "load_many", "read_asf", "read_amc",
     "FORMATS", "FileFormat", "format_of", "clip_file_filter", "skeleton_file_filter", "SkeletonCache",
     "cost_matrix", "dtw_path", "multiscale_dtw_path", "warp_to_reference", "align_motions",
-    "orientation_filter", "normalize_root", "resample", "preprocess", "Glitch", "find_glitches",
+    "orientation_filter", "normalize_root", "resample", "preprocess", "Timing", "Glitch", "find_glitches",
     "repair_glitches", "repair_report",
     "segment_map", "center_of_mass", "com_acceleration", "segment_angular_momenta",
     "whole_body_angular_momentum", "motion_features", "flight_phases",
