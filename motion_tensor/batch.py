@@ -27,13 +27,13 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import MotionTensorError
 from .formats import SkeletonCache, clip_paths, load
 from .formats.bvh import save_bvh
-from .retarget import BoneMap, load_bone_map, retarget
+from .retarget import BoneMap, find_bone_map, load_bone_map, retarget
 from .root_motion import RootMotion, check_root_motion_mode
 from .skeleton import Motion, Skeleton
 
@@ -57,12 +57,16 @@ class BatchItem:
     notes : tuple of str
         What the reader left out of a file it read in part (``"truncated, kept 100
         of 157 frames"``), for the summary.
+    bone_map : dict of str to str
+        ``{source joint: target joint}`` the file was retargeted with (the given map,
+        else the one found for its skeleton): which target joints took its motion.
     """
 
     path: Path
     result: RootMotion | None = None
     reason: str | None = None
     notes: tuple[str, ...] = ()
+    bone_map: dict = field(default_factory=dict)
 
     @property
     def skipped(self) -> bool:
@@ -118,11 +122,13 @@ def _retargeted(paths: list[Path], target: Skeleton, bone_map, fix_feet: bool, r
     for path in paths:
         try:
             motion = load(path, skeleton=skeletons.for_clip(path))
-            result = retarget(motion, target, bone_map, fix_feet=fix_feet, root_motion=root_motion)
+            pairs = find_bone_map(motion.skeleton, target) if bone_map is None else bone_map
+            result = retarget(motion, target, pairs, fix_feet=fix_feet, root_motion=root_motion)
         except MotionTensorError as error:
             yield BatchItem(path, reason=_named(error, path))
             continue
-        yield BatchItem(path, result, notes=_partial_read(motion))
+        yield BatchItem(path, result, notes=_partial_read(motion),
+                        bone_map=dict(pairs.pairs if isinstance(pairs, BoneMap) else pairs))
 
 
 def save_retargeted_bvh(item: BatchItem, path: str | os.PathLike) -> None:

@@ -1,7 +1,7 @@
 """Blender operators of MotionTensor, one module per user task, and the scene state they share.
 
 The operator modules (:mod:`.clips`, :mod:`.actions`, :mod:`.clip_list`, :mod:`.features`, :mod:`.model`,
-:mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retargeting`)
+:mod:`.synthesis`, :mod:`.compare`, :mod:`.rating`, :mod:`.analysis`, :mod:`.retargeting`, :mod:`.batch`)
 import only ``bpy``, :mod:`.names`, :mod:`.state` and :mod:`.scene_change`; each ``execute``
 imports the module of :mod:`.work` that does its work when it runs, as
 io_anim_bvh does, so registering imports no core.  Below the work: :mod:`.bridge` (the one
@@ -12,11 +12,13 @@ model in the .blend) and :mod:`.scene_change` (all or nothing); :mod:`.names` at
 import bpy
 
 from . import (
-    actions, analysis, clip_list, clips, compare, features, model, packed_model, rating, retargeting, state, synthesis,
+    actions, analysis, batch, clip_list, clips, compare, features, model, packed_model, rating, retargeting, state,
+    synthesis,
 )
 
 classes = (state.classes + clips.classes + actions.classes + clip_list.classes + features.classes + model.classes
-           + synthesis.classes + compare.classes + rating.classes + retargeting.classes + analysis.classes)
+           + synthesis.classes + compare.classes + rating.classes + retargeting.classes + batch.classes
+           + analysis.classes)
 
 
 def register():

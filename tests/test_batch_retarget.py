@@ -60,6 +60,8 @@ def test_every_file_gives_a_result_or_a_named_skip_in_order(library, rig):
             expected = mt.retarget(mt.load(item.path), rig, fix_feet=True)
             assert item.result.mode == "KEEP" and item.result.motion.skeleton is rig
             assert np.array_equal(item.result.motion.root_translation, expected.root_translation)
+            # which target joints took the motion: what a caller keys (Blender's Batch Retarget)
+            assert item.bone_map == mt.find_bone_map(mt.load(item.path), rig).pairs
 
 
 def test_a_bone_map_the_file_does_not_fit_skips_it_naming_the_joints(library, rig):
