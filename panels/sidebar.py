@@ -312,6 +312,10 @@ class VIEW3D_PT_motion_tensor_retarget(_MotionTensorPanel, bpy.types.Panel):
         row.enabled = settings.target is not None
         row.operator("motion_tensor.retarget", icon='ARMATURE_DATA').fix_feet = settings.fix_feet
         row.operator("motion_tensor.export_retarget_bvh", text="Export BVH", icon='EXPORT')
+        batch = layout.row()
+        batch.enabled = settings.target is not None
+        batch.operator("motion_tensor.batch_retarget", text="Batch Retarget a Folder", icon='FILE_FOLDER'
+                       ).fix_feet = settings.fix_feet
 
 
 classes = (
