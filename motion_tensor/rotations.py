@@ -27,7 +27,7 @@ __all__ = [
     "quat_multiply", "quat_apply", "quat_to_matrix", "matrix_to_quat",
     "quat_log", "quat_exp", "quat_slerp", "quat_mean", "align_signs",
     "make_continuous", "quat_angle", "euler_to_quat", "quat_to_euler",
-    "quat_to_spinor", "spinor_to_quat", "axis_angle_quat", "swing_twist", "twist_angle",
+    "quat_to_spinor", "spinor_to_quat", "axis_angle_quat", "up_axis_turn", "swing_twist", "twist_angle",
     "swing_between", "nearest_rotation",
 ]
 
@@ -193,6 +193,16 @@ def axis_angle_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     axis, half = np.broadcast_arrays(np.asarray(axis, dtype=float),
                                      0.5 * np.asarray(angle, dtype=float)[..., None])
     return np.concatenate([np.cos(half[..., :1]), np.sin(half) * axis], axis=-1)
+
+
+def up_axis_turn(source_up: str, target_up: str) -> np.ndarray:
+    """The rotation taking world coordinates with ``source_up`` (``"y"`` or ``"z"``) up to
+    world coordinates with ``target_up`` up."""
+    if source_up == target_up:
+        return IDENTITY.copy()
+    half = np.sqrt(0.5)
+    # +90 degrees about x takes y-up to z-up (y -> z, z -> -y); its inverse the other way.
+    return np.array([half, half if target_up == "z" else -half, 0.0, 0.0])
 
 
 def twist_angle(q: np.ndarray, axis: np.ndarray) -> np.ndarray:

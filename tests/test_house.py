@@ -139,7 +139,7 @@ def test_the_blender_layer_leaves_rotation_geometry_to_the_core():
 
 #: Core files longer than a room should be, being split by their owners (issue 25 §5); the list
 #: only shrinks.
-LONG_CORE_FILES = {"physics/contacts.py", "retarget.py"}
+LONG_CORE_FILES = {"physics/contacts.py"}
 MAX_CORE_LINES = 600
 
 
