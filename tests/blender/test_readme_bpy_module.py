@@ -32,9 +32,22 @@ def test_the_readme_installs_the_extension_once_and_enables_it_in_a_new_process(
     assert plain.returncode != 0 and "could not be found" in plain.stderr  # what the README warns of
     shown = _run(use, tmp_path)
     assert shown.returncode == 0 and shown.stdout.strip().splitlines()[-1] == "True", shown.stderr
-    alternative = next(line.split(": ", 1)[1] for line in use.splitlines() if "addon_utils.enable" in line)
+    # Enabling by name needs no saved preferences.
     fresh = tmp_path / "no saved preferences"
     fresh.mkdir()
     assert _run(install.split("bpy.ops.wm.save_userpref()")[0], fresh).returncode == 0
-    enabled = _run(f"import bpy\n{alternative}\nprint(bpy.ops.motion_tensor.build_model.poll())", fresh)
+    enabled = _run(use, fresh)
     assert enabled.returncode == 0 and enabled.stdout.strip().splitlines()[-1] == "True", enabled.stderr
+    # The README's other route, the saved preferences, on the releases it names.
+    if bpy_version() >= (4, 4):
+        alternative = next(line.split(": ", 1)[1].split(" (")[0] for line in use.splitlines()
+                           if "read_userpref" in line)
+        loaded = _run(f"import bpy\n{alternative}\nprint(bpy.ops.motion_tensor.build_model.poll())", tmp_path)
+        assert loaded.returncode == 0 and loaded.stdout.strip().splitlines()[-1] == "True", loaded.stderr
+
+
+def bpy_version() -> tuple[int, int]:
+    """The bpy module's release, read in a process of its own (this one must not import it early)."""
+    shown = subprocess.run([sys.executable, "-c", "import bpy; print(*bpy.app.version[:2])"],
+                           capture_output=True, text=True, timeout=600)
+    return tuple(int(v) for v in shown.stdout.split()[-2:])
