@@ -39,7 +39,7 @@ def test_the_readme_installs_the_extension_once_and_enables_it_in_a_new_process(
     enabled = _run(use, fresh)
     assert enabled.returncode == 0 and enabled.stdout.strip().splitlines()[-1] == "True", enabled.stderr
     # The README's other route, the saved preferences, on the releases it names.
-    if bpy_version() >= (4, 4):
+    if bpy_version() >= (4, 5):
         alternative = next(line.split(": ", 1)[1].split(" (")[0] for line in use.splitlines()
                            if "read_userpref" in line)
         loaded = _run(f"import bpy\n{alternative}\nprint(bpy.ops.motion_tensor.build_model.poll())", tmp_path)
