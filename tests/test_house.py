@@ -137,18 +137,15 @@ def test_the_blender_layer_leaves_rotation_geometry_to_the_core():
     assert offenders == []
 
 
-#: Core files longer than a room should be, being split by their owners (issue 25 §5); the list
-#: only shrinks.
-LONG_CORE_FILES = {"physics/contacts.py"}
 MAX_CORE_LINES = 600
 
 
 def test_core_files_hold_one_job_each():
-    """At most 600 lines per core file (formats, ratings, ... were split by job: reader, writer, units,
-    scale, session, CSV, statistics, page)."""
+    """At most 600 lines per core file, every one (issue 25 §5): formats, ratings, glitches, retarget,
+    contacts, ... were split by job (reader, writer, units; scale, session, CSV, statistics, page;
+    bone maps, transfer, feet; detection, foot fix)."""
     long = sorted(f"{path.relative_to(CORE).as_posix()}: {n} lines" for path in CORE.rglob("*.py")
-                  if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_CORE_LINES
-                  and path.relative_to(CORE).as_posix() not in LONG_CORE_FILES)
+                  if (n := len(path.read_text(encoding="utf-8").splitlines())) > MAX_CORE_LINES)
     assert long == []
 
 

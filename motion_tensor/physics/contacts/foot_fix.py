@@ -1,0 +1,368 @@
+"""The contact-preserving fix (:func:`fix_foot_skate`): planted feet held where they land and on
+the floor, stepping feet clear of it, the legs solved by two-bone IK whose knee turns about its
+hinge; the package notes give the whole of it."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+from ...errors import MotionTensorError
+from ...rotations import axis_angle_quat, quat_apply, quat_conjugate, quat_multiply, swing_between
+from ...skeleton import Motion, Skeleton
+from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT, RELEASE_SPEED, Floor, _Feet,
+                     _checked_contacts, _contact_points, _feet, _horizontal, _hysteresis, _runs, _touching_speed,
+                     _with_ancestors)
+
+__all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
+           "fix_foot_skate"]
+
+#: The correction fades in and out over this long (s) on either side of a contact ...
+BLEND_SECONDS = 0.1
+#: ... or longer where a foot would catch up with its own path faster than this (m/s).
+CATCH_UP_SPEED = 0.5
+#: Where a leg cannot reach its held foot, the body sinks by at most this share of the leg's
+#: length; beyond it the foot is released.
+MAX_DROP = 0.1
+#: A foot low between two contacts for less than this (s) stays planted: too short for a step.
+MIN_SWING = 0.2
+#: A foot in the air clears the floor by at least this much (m), so a free foot never
+#: drags along it.
+CLEARANCE = CONTACT_HEIGHT
+#: Beyond this share of its length (or its own extension, if more) a leg reaches a held
+#: foot ever more softly (see ``_soft_reach``).
+SOFT_REACH = 0.9
+
+#: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
+KNEE_BEND = np.radians(10.0)
+
+
+def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: float) -> np.ndarray:
+    """``(2, F)`` bool: the contacts the fix holds, found on the motion itself.
+
+    Heights count from the floor, or from the motion's own typical lowest foot point
+    where that is higher (a rig whose feet hover, e.g. a retarget onto longer feet, still
+    stands).  A contact starts where the foot is low and slow (:func:`foot_contacts`'s
+    thresholds) or where ``given`` (the source's contacts) says so and the foot is within
+    the looser release thresholds; it lasts while those hold.  A foot that travels is
+    free whatever ``given`` says.
+    """
+    typical = np.percentile(heights.min(axis=(0, 2)), 5) if heights.size else 0.0
+    relative = heights - max(0.0, typical)
+    height = relative.min(axis=-1)
+    speed = _touching_speed(feet, relative, fps)
+    strict = (height < CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
+    loose = (height < RELEASE_HEIGHT) & (speed < RELEASE_SPEED)
+    if given is not None:
+        strict |= given.T & loose
+    min_frames = max(1, int(round(MIN_CONTACT * fps)))
+    planted = np.stack([_hysteresis(strict[s], loose[s], min_frames) for s in range(2)])
+    # A foot that stays low between two contacts for a moment has not stepped: held on.
+    gap = int(round(MIN_SWING * fps))
+    for side in range(2):
+        runs = _runs(planted[side])
+        for (_, stop), (start, _) in zip(runs[:-1], runs[1:]):
+            if start - stop < gap and np.all(height[side, stop:start] < RELEASE_HEIGHT):
+                planted[side, stop:start] = True
+    return planted
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: float
+                  ) -> np.ndarray:
+    """``(2, F, 3)`` world shifts of each foot: held where it landed while planted.
+
+    Within a contact the shift holds the point the foot stands on
+    (:func:`_contact_points`) at its mean place over the contact (a blend's foot drifts
+    between its clips' places: the mean halves the stretch of the leg) and puts the
+    foot's lowest point on the floor, so that a rolling foot keeps its roll.  Between two contacts of a foot the shift goes over
+    smoothly from the one's last value to the other's first, while the foot is in the
+    air; before the first and after the last it fades out over :data:`BLEND_SECONDS`,
+    or slower where the foot would catch up faster than :data:`CATCH_UP_SPEED`.
+    """
+    n_frames = feet.points.shape[1]
+    blend = max(1, int(round(BLEND_SECONDS * fps)))
+    offsets = np.zeros((2, n_frames, 3))
+    contacts = planted.T
+    for side, runs in enumerate(_contact_points(feet, contacts)):
+        for start, stop, point in runs:
+            track = _horizontal(feet, feet.points[side, start:stop, point])
+            offsets[side, start:stop] = track.mean(axis=0) - track
+            offsets[side, start:stop, feet.up] = -heights[side, start:stop].min(axis=-1)
+        for (_, stop, _), (start, _, _) in zip(runs[:-1], runs[1:]):
+            if start > stop:
+                u = _smoothstep((np.arange(stop, start) - (stop - 1)) / (start - stop + 1.0))
+                offsets[side, stop:start] = ((1.0 - u)[:, None] * offsets[side, stop - 1]
+                                             + u[:, None] * offsets[side, start])
+        if not runs:
+            continue
+        for edge, room, step in ((runs[0][0], runs[0][0], -1),
+                                 (runs[-1][1] - 1, n_frames - runs[-1][1], 1)):
+            value = offsets[side, edge].copy()
+            wanted = int(np.ceil(np.linalg.norm(value) * fps / CATCH_UP_SPEED))
+            length = min(max(blend, wanted), room)
+            if length <= 0:
+                continue
+            fade = 1.0 - _smoothstep(np.arange(1, length + 1) / (length + 1.0))
+            offsets[side, edge + step * np.arange(1, length + 1)] = fade[:, None] * value
+    return offsets
+
+
+def _envelope_above(values: np.ndarray, radius: int) -> np.ndarray:
+    """A smooth curve never below ``values`` (along the last axis): the running maximum
+    over ``radius`` frames either side, then its running mean over as many."""
+    if radius < 1:
+        return values
+    size = 2 * radius + 1
+    return uniform_filter1d(maximum_filter1d(values, size, axis=-1, mode="nearest"), size,
+                            axis=-1, mode="nearest")
+
+
+def _envelope_below(values: np.ndarray, radius: int) -> np.ndarray:
+    return -_envelope_above(-values, radius)
+
+
+def _common_part(values: np.ndarray) -> np.ndarray:
+    """Per frame, the shift both feet share (``(2, F)`` -> ``(F,)``): the smaller one where
+    both go the same way, else 0."""
+    same = np.sign(values[0]) == np.sign(values[1])
+    smaller = np.where(np.abs(values[0]) < np.abs(values[1]), values[0], values[1])
+    return np.where(same, smaller, 0.0)
+
+
+def _hinge_knees(skel: Skeleton, legs: np.ndarray) -> dict[int, tuple]:
+    """Per knee with exactly one rotation channel: its axis in its parent's frame and the
+    sign turning a rotation about it into flexion (the shin moves backwards in the rest
+    pose, forwards being ``left x up``, as :func:`motion_tensor.quality.motion_quality`
+    measures it)."""
+    rest = skel.rest_positions()
+    up = np.eye(3)["xyz".index(skel.up_axis)]
+    forward = np.cross(rest[legs[0, 0]] - rest[legs[1, 0]], up)
+    hinges = {}
+    for knee, ankle in legs[:, 1:]:
+        channels = skel.rotation_channels(int(knee))
+        if len(channels) != 1:
+            continue
+        axis = quat_apply(skel.axis_rotations[knee], np.eye(3)["XYZ".index(channels[0][0])])
+        along = np.cross(axis, rest[ankle] - rest[knee]) @ forward
+        hinges[int(knee)] = (axis, -1.0 if along > 0 else 1.0)
+    return hinges
+
+
+def _knee_turn(u, v, goal, axis, flexion_now, flexion_sign):
+    """``(F,)`` angles (radians) to turn the shank ``v`` about ``axis`` (unit, world) at
+    the knee so that the ankle ends ``|goal|`` from the hip (``u``: hip to knee), the
+    smaller turn that leaves the flexion (``flexion_now`` radians about ``axis`` times
+    ``flexion_sign``) at 0 or more; the straightest leg allowed where neither does."""
+    along = np.sum(v * axis, -1, keepdims=True) * axis
+    across = v - along
+    p = np.sum(u * across, -1)
+    q = np.sum(u * np.cross(axis, v), -1)
+    c0 = np.sum(u * along, -1)
+    wanted = 0.5 * (np.sum(goal * goal, -1) - np.sum(u * u, -1) - np.sum(v * v, -1))
+    radius = np.maximum(np.hypot(p, q), 1e-12)
+    straight = np.arctan2(q, p)             # the turn giving the straightest leg
+    beta = np.arccos(np.clip((wanted - c0) / radius, -1.0, 1.0))
+    candidates = np.stack([straight + beta, straight - beta])
+    candidates = (candidates + np.pi) % (2 * np.pi) - np.pi
+    flexion = flexion_sign * ((flexion_now + candidates + np.pi) % (2 * np.pi) - np.pi)
+    valid = flexion >= 0.0
+    pick = np.where(valid[0] & (~valid[1] | (np.abs(candidates[0]) <= np.abs(candidates[1]))),
+                    0, 1)
+    turn = np.take_along_axis(candidates, pick[None], axis=0)[0]
+    # Where neither bends the right way, the straightest leg the hinge allows.
+    return np.where(valid.any(axis=0), turn, -flexion_now)
+
+
+def _soft_reach(goal: np.ndarray, own: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """Hip-to-ankle vectors ``goal`` shortened where they would stretch the leg past its own
+    extension ``|own|`` and near its length ``reach``: the extension beyond ``max(|own|,
+    SOFT_REACH * reach)`` approaches ``reach`` exponentially, so that the knee never snaps
+    straight (a two-bone knee turns ever faster as the leg straightens)."""
+    distance = np.linalg.norm(goal, axis=-1)
+    base = np.maximum(np.linalg.norm(own, axis=-1), SOFT_REACH * reach)
+    room = np.maximum(reach - base, 1e-12)
+    excess = np.maximum(distance - base, 0.0)
+    soft = np.where(distance > base, base + room * -np.expm1(-excess / room), distance)
+    soft = np.minimum(soft, reach)
+    return goal * (soft / np.maximum(distance, 1e-12))[..., None]
+
+
+def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
+                   floor: "float | Floor" = 0.0) -> Motion:
+    """The motion with each foot held where it lands and never below the floor.
+
+    Contacts are found on the motion itself (low and slow feet, with hysteresis); the
+    caller's ``contacts`` (e.g. :func:`blended_contacts` of a synthesis's source
+    clips) add frames where the foot is low and slow enough to stand, never where it
+    travels.  A planted foot is held where it landed with its lowest point on the
+    floor and keeps its world orientation (heel and toe roll); between its contacts
+    the shift goes over smoothly while the foot is in the air.  No foot point ends
+    below ``floor``: feet are lifted, smoothly.  The root keeps its path across the
+    floor; it moves up or down only by what both feet share and where a leg cannot
+    reach its foot.  Where even then a leg cannot reach, its foot is released
+    smoothly towards its own path.  The legs are solved by analytic two-bone IK: the
+    knee turns about its hinge axis when it has one rotation channel (never past
+    straight), else in the leg's own plane; the hip takes the rest.
+
+    Parameters
+    ----------
+    motion : Motion
+    contacts : array_like of bool, shape (F, 2), optional
+        Left and right contacts of the motion's source.
+    floor : float or Floor
+        Height of the floor along the skeleton's up axis (m), or a plane
+        (:func:`find_floor`); heights are measured along the up axis.
+
+    Returns
+    -------
+    Motion
+        Hip, knee and ankle rotations and the root translation changed; everything
+        else as in ``motion`` (``metadata["foot_skate_fixed"]`` is True).
+    """
+    given = None if contacts is None else _checked_contacts(motion, contacts)
+    skel = motion.skeleton
+    fps = motion.fps
+    feet = _feet(motion)
+    up = np.zeros(3)
+    up[feet.up] = 1.0
+    floor = floor if isinstance(floor, Floor) else Floor.level(floor, feet.up)
+    heights = floor.heights(feet.points, feet.up)                     # (2, F, P)
+    blend = max(1, int(round(BLEND_SECONDS * fps)))
+    planted = _planted(feet, heights, given, fps)
+    offsets = _foot_offsets(feet, heights, planted, fps)
+    # No foot point below the floor, wherever the shift left one.
+    lowest = heights.min(axis=-1) + offsets[..., feet.up]
+    offsets[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
+    # A foot stepping (travelling while the body stands on a foot somewhere in the motion)
+    # clears the floor; it is lifted ahead of its take-off and lowered smoothly before it
+    # lands.  That holds for a foot that never stands too: a blend of clips stepping at
+    # different times drags it fast along the floor between places it never rests at.  In a
+    # motion where no foot ever stands nothing is lifted: it glides, and the measures say so.
+    lowest = heights.min(axis=-1) + offsets[..., feet.up]
+    stepping = (~planted & (_touching_speed(feet, heights, fps) > RELEASE_SPEED)
+                & planted.any())
+    offsets[..., feet.up] += _envelope_above(
+        np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)
+
+    hips, knees, ankles = (feet.leg_points[:, :, k].transpose(1, 0, 2) for k in range(3))
+    thigh = knees - hips                                              # (2, F, 3)
+    shank = ankles - knees
+    reach = (np.linalg.norm(thigh, axis=-1) + np.linalg.norm(shank, axis=-1)) * (1.0 - 1e-6)
+    # The body rises or sinks by what both feet share ...
+    body = _common_part(offsets[..., feet.up])
+    # ... and sinks further where a leg could not reach its foot otherwise:
+    # (r_up + s)^2 + |r_h|^2 <= reach^2.
+    goals = ankles + offsets
+    r = goals - hips - body[:, None] * up
+    r_up = r @ up
+    r_h2 = np.maximum(np.sum(r * r, -1) - r_up ** 2, 0.0)
+    drop = np.maximum(0.0, -r_up - np.sqrt(np.maximum(reach ** 2 - r_h2, 0.0)))
+    drop = np.where(r_h2 < reach ** 2, np.minimum(drop, MAX_DROP * reach), 0.0).max(axis=0)
+    body -= _envelope_above(drop, blend)
+    hips = hips + body[:, None] * up
+    # Where a leg still cannot reach, its foot goes part of the way back to its own path
+    # (moved with the body): |fallback + k (goal - fallback) - hip| = reach.
+    fallback = ankles + body[:, None] * up
+    towards = goals - fallback
+    start = fallback - hips
+    a = np.maximum(np.sum(towards * towards, -1), 1e-18)
+    b = np.sum(towards * start, -1)
+    c = np.sum(start * start, -1) - reach ** 2
+    share = np.clip((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0, 1.0)
+    share = np.clip(_envelope_below(share, blend), 0.0, 1.0)
+    goals = fallback + share[..., None] * towards
+    goals = hips + _soft_reach(goals - hips, thigh + shank, reach)
+    # Released feet follow their own path: still never below the floor.
+    lowest = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
+    goals[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
+
+    world, row = _world_rotations(motion, list(feet.legs.ravel()))
+    knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
+    hinges = _hinge_knees(skel, feet.legs)
+    left = hips[0] - hips[1]                                          # (F, 3)
+    turns = []
+    for side in range(2):
+        knee = int(knee_joints[side])
+        parent_world = world[:, row[skel.parents[knee]]]
+        if knee in hinges:
+            axis_local, sign = hinges[knee]
+            axis = quat_apply(parent_world, axis_local)
+            local = motion.rotations[:, knee]
+            flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
+            flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
+        else:
+            # The knee bends about thigh x shank, turned to the side a knee flexes to: the
+            # body's left (a shank swung back from the thigh turns about it, whichever way
+            # the thigh points).  A leg near straight has a bend axis of no sign, which
+            # would flip from frame to frame and bend the knee backwards in every other
+            # one; below KNEE_BEND the body's axis takes over smoothly.
+            lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
+            bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
+            along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
+                                                                  keepdims=True), 1e-12)
+            straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
+            straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
+            bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
+            room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
+            axis = bent + room[:, None] * straight
+            axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
+            # Then it turns as a hinge about that axis does, never past straight: of the two
+            # solutions the one bending forwards (a turn about thigh x shank bends further).
+            flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
+                                     np.sum(thigh[side] * shank[side], -1))
+            sign = 1.0
+        angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
+                           flexion_now, sign)
+        bend = axis_angle_quat(axis, angle)
+        leg = quat_apply(bend, shank[side]) + thigh[side]
+        turns.append((swing_between(leg, goals[side] - hips[side]), bend))
+
+    chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
+    world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
+                                  + list(skel.parents[feet.legs[:, 0]]) + list(ankle_joints))
+    new_world = world.copy()
+    for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
+        thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
+        new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
+        new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
+                                                 world[:, shank_rows])
+    rotations = motion.rotations.copy()
+    for joint in feet.legs.reshape(-1):
+        parent = skel.parents[joint]
+        rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
+                                            new_world[:, row[joint]])
+    root = motion.root_translation + body[:, None] * up
+    return motion.copy(rotations=rotations, root_translation=root,
+                       metadata={**motion.metadata, "foot_skate_fixed": True})
+
+
+def _world_rotations(motion: Motion, joints) -> tuple[np.ndarray, np.ndarray]:
+    """World orientations ``(F, K, 4)`` of ``joints`` and their ancestors (K of them, in
+    skeleton order), and per joint of the skeleton its row there (-1: not computed)."""
+    parents = motion.skeleton.parents
+    order = _with_ancestors(motion.skeleton, joints)
+    row = np.full(motion.skeleton.n_joints, -1)
+    row[order] = np.arange(len(order))
+    world = np.empty((motion.n_frames, len(order), 4))
+    for k, joint in enumerate(order):
+        parent = parents[joint]
+        world[:, k] = motion.rotations[:, joint] if parent < 0 else \
+            quat_multiply(world[:, row[parent]], motion.rotations[:, joint])
+    return world, row
+
+
+def _chain(skel: Skeleton, first: int, stop: int) -> list[int]:
+    """Joints from ``first`` down to ``stop``'s parent: those turning with the segment."""
+    chain = []
+    joint = int(skel.parents[stop])
+    while joint != first:
+        if joint < 0:
+            raise MotionTensorError(f"{skel.names[first]!r} is not an ancestor of "
+                                    f"{skel.names[stop]!r}: not a leg")
+        chain.append(joint)
+        joint = int(skel.parents[joint])
+    return [first] + chain[::-1]
