@@ -21,18 +21,20 @@ Targets (issue 12), each import into an empty scene:
 
 Our imports key every captured frame (Use Clip Frame Rate) and set the
 scene's range, like the peer's ``update_scene_fps`` and
-``update_scene_duration``; the default import at the scene's 24 fps
-(resampled) is timed beside them.
+``update_scene_duration``; the default import into a 24 fps scene (every
+captured frame keyed at its fractional time) is timed beside them.
 
 Also printed: where the 3000-frame import's time goes (a cProfile run of the
 operator: parsing, the armature, the key values, the F-curve writing and the
 rest of the operator), writing the keys alone (:func:`bridge.write_action`,
 what the synthesis sliders repeat), and with ``--profile`` the profile's
-heaviest functions.  Last, what importing at a 24 fps scene's rate costs a
-model: the 8 HDM05 clips of the Blender tests (2 actors x 2 styles x 2 takes,
-120 Hz) built once from a default import and once with Use Clip Frame Rate;
-printed are E_total at truncated ranks for both models and how far apart
-their aligned motions are (E_mot of one tensor's cells against the other's).
+heaviest functions.  Last, that importing into a 24 fps scene costs a model
+nothing (issue 25 §4): the 8 HDM05 clips of the Blender tests (2 actors x 2
+styles x 2 takes, 120 Hz) built once from a default import and once with Use
+Clip Frame Rate; printed are E_total at truncated ranks for both models and how
+far apart their aligned motions are (E_mot of one tensor's cells against the
+other's), beside what resampling the clips to 24 fps (the import before §4)
+alone would cost.
 
 The extension is built (``make extension``), installed into a temporary HOME
 and enabled, as a user would have it.
@@ -236,13 +238,13 @@ def model_rate_change(extension, data: Path) -> None:
     at_scene = built_model(extension, data, use_clip_frame_rate=False)
     at_clip = built_model(extension, data, use_clip_frame_rate=True)
     print(f"model of {sum(map(len, MODEL_CLIPS.values()))} HDM05 clips (120 Hz), built at "
-          f"{at_clip.tensor.fps:g} fps from keys at 24 fps (default import) | at 120 fps (Use Clip "
+          f"{at_clip.tensor.fps:g} fps from a 24 fps scene's import (default) | at 120 fps (Use Clip "
           f"Frame Rate): {at_scene.tensor.data.shape} | {at_clip.tensor.data.shape}")
     for ranks in MODEL_RANKS:
         text = " ".join(f"{m}={r}" for m, r in ranks.items())
         low, full = at_scene.truncate(ranks).e_total(), at_clip.truncate(ranks).e_total()
         print(f"  E_total at {text}: {low:.3f} | {full:.3f} deg ({100 * (low / full - 1):+.1f} %)")
-    # the 24 fps keys lose up to a 24th of a second at the end of the reference: compare at one length
+    # compared at one length (a model of keys at 24 fps would have lost up to a 24th of a second)
     n_frames = at_clip.tensor.n_frames
     apart = np.array([e_mot(at_clip.tensor.motion(cell),
                             resample(at_scene.tensor.motion(cell), n_frames=n_frames))
@@ -254,8 +256,8 @@ def model_rate_change(extension, data: Path) -> None:
     at_30 = [resample(clip, fps=30) for clip in clips]
     alone = np.array([e_mot(direct, resample(resample(clip, fps=24), n_frames=direct.n_frames))
                       for clip, direct in zip(clips, at_30)])
-    print(f"  of which the resampling alone (each clip 120 -> 24 -> 30 fps against 120 -> 30 fps, no "
-          f"warping): mean {alone.mean():.3f} deg, max {alone.max():.3f} deg")
+    print(f"  what keys resampled to 24 fps would cost (each clip 120 -> 24 -> 30 fps against 120 -> 30 fps, "
+          f"no warping): mean {alone.mean():.3f} deg, max {alone.max():.3f} deg")
 
 
 def main() -> int:
@@ -301,7 +303,7 @@ def main() -> int:
     print(f"3000-frame BVH: motion_tensor.import_clips {seconds['ours']:.3f} s | import_anim.bvh "
           f"quaternion {seconds['quaternion']:.3f} s, native Euler {seconds['euler']:.3f} s | "
           f"speed-up x{speedup:.1f} against the faster peer (target >= x{SPEEDUP_TARGET:g}); "
-          f"ours resampled to the scene's 24 fps {seconds['scene rate']:.3f} s")
+          f"ours into a 24 fps scene (keys at their times) {seconds['scene rate']:.3f} s")
     print(time_breakdown(ours, args.profile))
 
     empty_scene()

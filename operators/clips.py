@@ -1,6 +1,6 @@
 """Clip files: Import Mocap Clips (BVH, or AMC with their ASF skeleton) and Export BVH.
 
-The work (reading through the core's format table, keying at the scene's rate, the clip list) is
+The work (reading through the core's format table, keying every captured frame at its time, the clip list) is
 :mod:`.work.clips`'s, imported by ``execute`` when it runs, so that registering stays cheap.
 Every operator runs headless (``bpy.ops.motion_tensor.import_clips(filepath=...)`` from a
 ``blender --background`` script or the ``bpy`` module): none needs an area.
@@ -15,8 +15,8 @@ from .state import NeedsClipArmature
 
 
 class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
-    """Import motion-capture clips (BVH, or AMC with their ASF skeleton): one Action per clip, keyed at
-    the scene's frame rate unless Use Clip Frame Rate is on"""
+    """Import motion-capture clips (BVH, or AMC with their ASF skeleton): one Action per clip, every
+    captured frame keyed at its time on the scene's timeline, so that it plays at its speed"""
 
     bl_idname = "motion_tensor.import_clips"
     bl_label = "Import Mocap Clips"
@@ -34,8 +34,9 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
         description="Import the readable files and warn about the others, instead of cancelling")
     use_clip_frame_rate: BoolProperty(
         name="Use Clip Frame Rate", default=False,
-        description="Key every captured frame and set the scene's frame rate to the clip's, instead of "
-                    "resampling the clip to the scene's frame rate")
+        description="Key each captured frame on a whole frame and set the scene's frame rate to the clip's, "
+                    "instead of keying it at its time on the scene's timeline (between frames when the "
+                    "rates differ)")
     update_scene_duration: BoolProperty(
         name="Update Scene Duration", default=False,
         description="Set the scene's frame range to the longest imported clip")

@@ -18,16 +18,31 @@ POP_MARGIN = 1.2
 JERK_MARGIN = 2.0
 
 
-def clip_timing(clip) -> str:
-    """One line for the Clips panel: the capture's rate and length, and the rate its keys play at."""
+def clip_timing(clip, scene) -> str:
+    """One line for the Clips panel: the capture's rate and length, and how its keys play in ``scene``:
+    frame for frame (the scene at the clip's rate), at its own rate on the scene's timeline (keys between
+    the scene's frames), resampled to another rate (Add Actions, older files), or, when the scene's rate
+    changed since the keys were made, how much faster or slower than captured the clip plays."""
     from ..motion_tensor.rates import same_rate  # the core's one rate rule, read when a clip is shown
     captured = f"Captured at {clip.fps:.4g} fps, {clip.frames} frames"
-    keyed = float(clip.action.get(FPS_PROPERTY, 0.0)) if clip.action is not None else 0.0
+    action = clip.action
+    keyed = float(action.get(FPS_PROPERTY, 0.0)) if action is not None else 0.0
     if not keyed:
         return captured
-    if same_rate(keyed, clip.fps):
-        return captured + ", keyed frame for frame"
-    return captured + f", keyed at {keyed:.4g} fps"
+    if not same_rate(keyed, clip.fps):
+        return captured + f", keyed at {keyed:.4g} fps"
+    # every captured frame is keyed, from the Action's first frame to its last
+    start, end = action.frame_range
+    spacing = (end - start) / (clip.frames - 1) if clip.frames > 1 else 1.0
+    rate = scene.render.fps / scene.render.fps_base
+    keys_played = rate / spacing  # captured frames a second at the scene's rate
+    whole = same_rate(spacing, 1.0)
+    if same_rate(keys_played, keyed):
+        if whole:
+            return captured + ", keyed frame for frame"
+        return captured + f", keyed at its {keyed:.4g} fps on the scene's {rate:.4g} fps timeline"
+    how = "frame for frame" if whole else f"at its {keyed:.4g} fps"
+    return captured + f", keyed {how}: plays {keys_played / keyed:.3g}x its speed at the scene's {rate:.4g} fps"
 
 
 def clip_origin(clip) -> str:

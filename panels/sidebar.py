@@ -67,7 +67,7 @@ class VIEW3D_PT_motion_tensor_clips(_MotionTensorPanel, bpy.types.Panel):
         if 0 <= settings.active_clip_index < len(settings.clips):
             clip = settings.clips[settings.active_clip_index]
             layout.label(text=clip_origin(clip), icon='FILE' if not clip.source_action else 'ACTION')
-            layout.label(text=clip_timing(clip), icon='TIME')
+            layout.label(text=clip_timing(clip, context.scene), icon='TIME')
         row = layout.row(align=True)
         row.operator("motion_tensor.import_clips", text="Import", icon='IMPORT')
         row.operator("motion_tensor.add_actions", text="Actions", icon='ACTION')

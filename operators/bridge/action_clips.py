@@ -24,10 +24,9 @@ from ..names import SKELETON_ID_PROPERTY
 from ..scene_change import scene_rate
 from .keys import slot_channels
 from .rig_actions import armature_skeleton, rig_motion_from_action
+from .timing import key_times, sample_frames
 
 _SLOTTED_ACTIONS = bpy.app.version >= (4, 4, 0)
-#: Key times closer than this (frames) are one time; spacings within it are even.
-_FRAME_TOLERANCE = 1e-3
 
 
 def _metres_per_unit(scene) -> float:
@@ -154,37 +153,11 @@ def _keys_bones_of(action, obj) -> bool:
     return any(_made_for(action, obj, s) for s in action.slots if s.target_id_type in ('OBJECT', 'UNSPECIFIED'))
 
 
-def key_times(channels) -> np.ndarray:
-    """The sorted distinct frames the bone curves of ``channels`` have keys on."""
-    frames = [np.empty(0)]
-    for fcurve in channels.fcurves:
-        if fcurve.data_path.startswith('pose.bones["') and len(fcurve.keyframe_points):
-            co = np.empty(2 * len(fcurve.keyframe_points), dtype=np.float32)
-            fcurve.keyframe_points.foreach_get("co", co)
-            frames.append(co[0::2].astype(float))
-    times = np.unique(np.concatenate(frames))
-    if len(times) < 2:
-        return times
-    return times[np.concatenate([[True], np.diff(times) > _FRAME_TOLERANCE])]
-
-
-def sample_frames(times: np.ndarray) -> tuple[np.ndarray, float]:
-    """``(frames to sample, frames per sample)``: the keys when evenly spaced, else every whole frame
-    from the first key to the last."""
-    if len(times) < 2:
-        return np.round(times), 1.0
-    spacing = np.diff(times)
-    step = float(np.median(spacing))
-    if np.all(np.abs(spacing - step) <= _FRAME_TOLERANCE):
-        return times, step
-    return np.arange(np.floor(times[0]), np.ceil(times[-1]) + 1.0), 1.0
-
-
 def action_motion(obj, action, scene, skeleton: Skeleton | None = None) -> Motion:
     """``action`` on the armature ``obj`` as a Motion of :func:`world_skeleton` (module notes)."""
     slot = action_slot(action, obj)
     channels = slot_channels(action, slot)
-    times = key_times(channels) if channels is not None else np.empty(0)
+    times = key_times(channels.fcurves) if channels is not None else np.empty(0)
     if len(times) < 2:
         raise ValueError(f"Action {action.name!r} keys no bone of {obj.name!r} on two frames or more")
     frames, step = sample_frames(times)

@@ -16,13 +16,16 @@
   core's root translation, ``h_0`` the root bone's head); other joints get
   location curves only when the clip animates their offsets, with
   ``R_j^T A (o_j(t) - o_j)``.
-* **Actions.** One Action per clip, keyed on every frame (:mod:`.keys`).
+* **Actions.** One Action per clip, keyed on every frame (:mod:`.keys`): on the scene's whole frames,
+  or a clip's captured frames at their times on the scene's timeline (:func:`.timing.clip_key_frames`);
+  read back at the times of its keys, at the rate the Action records.
 """
 
 from __future__ import annotations
 
 import functools
 
+import bpy
 import numpy as np
 
 from ...motion_tensor.rotations import (
@@ -30,10 +33,11 @@ from ...motion_tensor.rotations import (
 )
 from ...motion_tensor.skeleton import Motion, Skeleton
 from ..names import FPS_PROPERTY, SKELETON_ID_PROPERTY
+from ..scene_change import scene_rate
 from .armature import bone_matrices, built_for, skeleton_fingerprint, skeleton_of
 from .axes import axis_matrix
 from .keys import action_channels, action_curves, bone_path, frame_keys, layout_curves, sampled, write_curves
-from .timing import action_rate, store_timing, stored_timing
+from .timing import even_step, key_times, sample_frames, store_timing, stored_timing
 
 #: Float64 values per block of joints whose rotations are converted together (256 kB, cache sized).
 _BLOCK_VALUES = 1 << 15
@@ -107,7 +111,7 @@ def _checked(obj, motion: Motion) -> None:
         raise ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
 
 
-def write_action(obj, motion: Motion, action=None, name: str | None = None, progress=None):
+def write_action(obj, motion: Motion, action=None, name: str | None = None, progress=None, frames=None):
     """Key ``motion`` on the armature ``obj`` (made for its skeleton) and assign the Action.
 
     Parameters
@@ -125,18 +129,21 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
     progress : callable, optional
         Called after each F-curve with the fraction of them written, (0, 1]
         (e.g. to drive ``window_manager.progress_update`` on long clips).
+    frames : numpy.ndarray, optional
+        The scene frame of each of the motion's frames, increasing, fractional or not (an imported
+        clip's at its own rate, :func:`.timing.clip_key_frames`); default ``1 .. F``.
 
     Returns
     -------
     bpy.types.Action
-        Keyed on frames ``1 .. F``, with a manual frame range and fake user
-        (clips must outlive being unassigned), assigned to ``obj``.
+        Keyed on ``frames`` (linear), with a manual frame range (first key to last) and fake user
+        (clips must outlive being unassigned), assigned to ``obj``; it records ``motion.fps``.
     """
     _checked(obj, motion)
     animated = _animated_offsets(motion)
     layout = _channel_layout(tuple(motion.skeleton.names), animated)
     action = write_curves(obj, action, name or motion.name or "motion", layout, _curve_values(motion, obj, animated),
-                          motion.n_frames, progress)
+                          motion.n_frames, progress, frames)
     action[FPS_PROPERTY] = motion.fps
     action[SKELETON_ID_PROPERTY] = skeleton_fingerprint(motion.skeleton)
     store_timing(action, motion)
@@ -146,8 +153,9 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
 def overwrite_action_values(obj, motion: Motion, action) -> bool:
     """Overwrite the key values of an Action :func:`write_action` keyed for the same layout, in place.
 
-    The fast path of a slider: one ``foreach_set('co')`` per F-curve, frames
-    and linear interpolation left as they are, no curve made or removed.
+    The fast path of a slider: one ``foreach_set('co')`` per F-curve on the whole frames ``1 .. F``
+    (the Actions of the scene's frames: a synthesis, a rig's), linear interpolation left as it is,
+    no curve made or removed.
     Returns ``False`` (and changes nothing) when the Action's F-curves do not
     hold this motion's layout and frame count; :func:`write_action` then
     rewrites it in full.
@@ -178,11 +186,13 @@ def overwrite_action_values(obj, motion: Motion, action) -> bool:
 def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
     """The Motion an Action poses on an armature made by :func:`.armature.create_armature`.
 
-    F-curves are read in bulk and sampled at the whole frames of the Action's
-    frame range (linearly between keys, which is exact for the keys
-    :func:`write_action` writes); channels without a curve keep the rest pose.
-    Joint positions then follow from the core's forward kinematics.  The rate
-    is the Action's :data:`~..names.FPS_PROPERTY` (default the scene's), and a retimed
+    F-curves are read in bulk at the times of their keys (:func:`.timing.sample_frames`): the keys
+    :func:`write_action` writes, whole frames or a clip's captured frames at their fractional times,
+    each read as it is; keys edited out of even spacing are sampled on the whole frames between the
+    first and the last, as Blender plays them.  Channels without a curve keep the rest pose.  Joint
+    positions then follow from the core's forward kinematics.  The rate is the one the Action records
+    (:data:`~..names.FPS_PROPERTY`: a clip's own, whatever the scene's rate became since; default the
+    scene's rate over the key spacing; the scene's for keys read on whole frames), and a retimed
     motion's ``metadata["timing"]`` comes back while the key count is the one written.
 
     Parameters
@@ -194,7 +204,15 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
         Default: the Action's name.
     """
     skeleton = skeleton_of(obj)
-    action, curves, frames = action_curves(obj, action)
+    action, curves, _ = action_curves(obj, action)
+    times = key_times(curves.values())
+    if not len(times):
+        raise ValueError(f"action {action.name!r} has no keys on the bones of {obj.name!r}")
+    frames, step = sample_frames(times)
+    # read on its keys (even, or one): the rate the Action records; else at the scene's, as it plays
+    recorded = float(action.get(FPS_PROPERTY, 0.0))
+    on_keys = len(times) == 1 or even_step(times) is not None
+    fps = recorded if recorded and on_keys else scene_rate(bpy.context.scene) / step
     n_frames, n_joints = len(frames), skeleton.n_joints
     axes = axis_matrix(skeleton.up_axis)
     to_bone, rest = _bone_turns(obj, skeleton, axes)
@@ -219,5 +237,6 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
         offsets = skeleton.offsets + np.einsum("cb,jba,fja->fjc", axes.T, rest, locations)
         offsets[:, 0] = skeleton.offsets[0]
     timing = stored_timing(action, n_frames)
-    return Motion(skeleton, fps=action_rate(action), root_translation=root_translation, rotations=local,
+    return Motion(skeleton, fps=fps, root_translation=root_translation, rotations=local,
                   name=name or action.name, offsets=offsets, metadata={} if timing is None else {"timing": timing})
+

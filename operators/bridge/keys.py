@@ -120,10 +120,11 @@ def rewrite_keys(fcurve, keys: np.ndarray) -> None:
     points.foreach_set("interpolation", np.full(len(keys), _LINEAR, dtype=np.int32))
 
 
-def frame_keys(n_frames: int) -> np.ndarray:
-    """A float32 ``(F, 2)`` key buffer whose frame column holds the frames from :data:`FRAME_START`."""
+def frame_keys(n_frames: int, frames: np.ndarray | None = None) -> np.ndarray:
+    """A float32 ``(F, 2)`` key buffer whose frame column holds ``frames`` (default the whole frames
+    from :data:`FRAME_START`)."""
     keys = np.empty((n_frames, 2), dtype=np.float32)
-    keys[:, 0] = FRAME_START + np.arange(n_frames)
+    keys[:, 0] = FRAME_START + np.arange(n_frames) if frames is None else frames
     return keys
 
 
@@ -158,14 +159,17 @@ def layout_curves(channels, layout) -> list:
     return fcurves
 
 
-def write_curves(obj, action, name: str, layout, values, n_frames: int, progress=None):
+def write_curves(obj, action, name: str, layout, values, n_frames: int, progress=None, frames=None):
     """Key ``values`` (an ``(F,)`` array per F-curve of ``layout``, ``(data_path, index, group)``) on
     ``action`` (new when ``None``) and assign the Action to ``obj``.
 
-    Each curve's keys go through one float32 (F, 2) buffer whose frame column is written once.  The
-    Action gets a manual frame range and a fake user (clips must outlive being unassigned).
+    Each curve's keys go through one float32 (F, 2) buffer whose frame column is written once: the
+    whole frames from :data:`FRAME_START`, or ``frames`` (F,) increasing (a clip's captured frames at
+    their times, fractional), linear either way.  The Action gets a manual frame range, its first key
+    to its last, and a fake user (clips must outlive being unassigned).
     """
-    keys = frame_keys(n_frames)
+    keys = frame_keys(n_frames, frames)
+    whole = frames is None
     created = action is None
     if created:
         action = bpy.data.actions.new(name)
@@ -184,17 +188,21 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
                 channels.groups.remove(group)
         for done, ((path, index, group), curve_values) in enumerate(zip(layout, values), 1):
             keys[:, 1] = curve_values
-            if in_place:
-                rewrite_keys(fcurves[done - 1], keys)
-            else:
+            if whole and not in_place:
                 _new_linear_fcurve(channels, path, index, group, keys)
+            else:  # convert_to_keyframes makes whole frames only: fractional keys go in as they are
+                fcurve = fcurves[done - 1] if in_place else _new_linear_fcurve(channels, path, index, group,
+                                                                               keys[:0])
+                rewrite_keys(fcurve, keys)
+                if not whole:  # handles for keys added at any time (a slider's whole frames skip it)
+                    fcurve.update()
             if progress is not None:
                 progress(done / len(layout))
         if not in_place:  # the channels hold only the new curves: give them the user's smoothing
             channels.fcurves.foreach_set("auto_smoothing", np.full(len(layout), _user_smoothing(), np.int32))
         action.use_frame_range = True
-        action.frame_start = FRAME_START
-        action.frame_end = FRAME_START + max(n_frames - 1, 1)
+        action.frame_start = float(keys[0, 0]) if n_frames else FRAME_START
+        action.frame_end = max(float(keys[-1, 0]) if n_frames else FRAME_START, action.frame_start + 1.0)
         animation = obj.animation_data or obj.animation_data_create()
         animation.action = action
         if slot is not None:

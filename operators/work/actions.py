@@ -1,7 +1,8 @@
 """Add Actions: any armature's Actions as clips (its active one, a list, or every one made for it).
 
 Each Action becomes a Motion of the armature's rest pose in the world (:mod:`..bridge.action_clips`)
-and is keyed like an imported clip, at the scene's rate, on the MotionTensor armature of that
+and is keyed like an imported clip, every frame at its time on the scene's timeline
+(:func:`..bridge.timing.clip_key_frames`), on the MotionTensor armature of that
 skeleton (made once, shared by the armature's clips), so Build, Compare, Analyse and Retarget read
 it as any clip, mixed with clips from files.  The clip remembers the armature and Action it came
 from (the Clips panel says so); adding an Action again refreshes its clip, labels kept.  Labels
@@ -18,7 +19,7 @@ from ...motion_tensor.formats.naming import action_labels
 from ..bridge.action_clips import action_motion, armature_actions, rotated_bones, world_skeleton
 from ..bridge.armature import create_armature, find_armature, is_motion_tensor_armature
 from ..bridge.clip_actions import write_action
-from ..bridge.timing import at_scene_rate
+from ..bridge.timing import clip_key_frames
 from ..names import NATURAL_MODES
 from ..retarget.keying import shortened_name
 from ..retarget.targets import armature
@@ -46,7 +47,7 @@ def add_actions(operator, context) -> None:
     made = holder is None
     if made:
         holder = create_armature(context, skeleton, shortened_name(f"{source.name} clips"))
-    refreshed, resampled = 0, set()
+    refreshed, own_rates = 0, set()
     for action, motion in zip(actions, motions):
         clip = listed.get((source.name, action.name))
         if clip is None:
@@ -56,10 +57,11 @@ def add_actions(operator, context) -> None:
                 setattr(clip, mode, str(labels[action.name].get(mode, "")))
         else:
             refreshed += 1
-        keyed = at_scene_rate(motion, scene)
-        if keyed is not motion:
-            resampled.add(f"{motion.fps:.4g}")
-        clip.action = write_action(holder, keyed, action=clip.action, name=shortened_name(f"{action.name} clip"))
+        frames = clip_key_frames(motion, scene)
+        if frames is not None:
+            own_rates.add(f"{motion.fps:.4g}")
+        clip.action = write_action(holder, motion, action=clip.action, name=shortened_name(f"{action.name} clip"),
+                                   frames=frames)
         clip.armature = holder
         clip.source_armature, clip.source_action = source.name, action.name
         clip.source_path = ""
@@ -70,8 +72,8 @@ def add_actions(operator, context) -> None:
                               f"{'new armature ' if made else ''}{holder.name!r} in "
                               f"{time.perf_counter() - started:.2f} s"
                               + (f", refreshed {refreshed} already listed" if refreshed else "")
-                              + (f", resampled from {'/'.join(sorted(resampled))} fps to the scene's "
-                                 f"{scene_rate(scene):.4g} fps" if resampled else ""))
+                              + (f", keyed at their own {'/'.join(sorted(own_rates))} fps on the scene's "
+                                 f"{scene_rate(scene):.4g} fps timeline" if own_rates else ""))
     if unlabelled:
         operator.report({'WARNING'}, f"{len(unlabelled)} clip(s) have only a style label (their Action's "
                                      f"name): {', '.join(unlabelled)}; set their actor and repetition with "

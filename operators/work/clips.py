@@ -1,18 +1,21 @@
 """Clip files: import BVH / ASF+AMC clips into the clip list (re-imports refresh), export BVH.
 
 Import keeps the scene's settings unless asked (as Blender's BVH importer
-does): by default each clip is keyed at the scene's frame rate, resampled by
-the core (slerp for rotations, linear for translations) through
-:func:`..bridge.timing.at_scene_rate`, as every motion MotionTensor keys, so a 120 Hz
-capture plays at its speed in a 24 fps scene with 24 keys per second.  Use
-Clip Frame Rate keys every captured frame and sets the scene's rate to the
-clip's instead.  The frame range is the user's too: Update Scene Duration sets
-it to ``1 ..`` the longest imported clip's last key, like Build and Compare's Match
-Scene Timing do with their result; off by default, because importing into a
-scene that already holds an animation must not cut its range.  The clip list
-keeps the capture's rate and frame count; the Action records the rate its keys
-are at (:data:`..names.FPS_PROPERTY`), which is what every reader of the Action
-(Build, Export BVH, Analyse, ...) goes by.
+does): by default each clip keys every captured frame at its own time on the
+scene's timeline (:func:`..bridge.timing.clip_key_frames`; fractional frames, as
+io_anim_bvh's Scale FPS, linear between them), so a 120 Hz capture plays at its
+speed in a 24 fps scene and its Action holds every sample: Build, Compare and
+Analyse read the keys at their times, at the clip's rate, and build what a
+clip-rate import builds.  Use Clip Frame Rate keys every captured frame on a
+whole frame and sets the scene's rate to the clip's instead.  The frame range
+is the user's too: Update Scene Duration sets it to ``1 ..`` the longest
+imported clip's last key, like Build and Compare's Match Scene Timing do with
+their result; off by default, because importing into a scene that already
+holds an animation must not cut its range.  The clip list keeps the capture's
+rate and frame count; the Action records the rate of its keys
+(:data:`..names.FPS_PROPERTY`, the capture's).  Export BVH writes the Action at
+its speed at the scene's rate (resampled by the core when its keys are at
+another), as Blender's exporters bake at the scene's frames.
 
 A file that cannot be read cancels its whole batch by default: Import is one
 undo step and ranks repetitions over the batch, so importing the rest would
@@ -22,6 +25,7 @@ imports the others and warns about each skipped file instead.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -33,9 +37,9 @@ from ...motion_tensor.formats.naming import clip_labels
 from ...motion_tensor.rates import same_rate
 from ..bridge.armature import active_clip_armature, create_armature, find_armature
 from ..bridge.clip_actions import motion_from_action, write_action
-from ..bridge.timing import at_scene_rate
+from ..bridge.timing import FRAME_TOLERANCE, at_scene_rate, clip_key_frames
 from ..names import IMPORT_WARNING, NATURAL_MODES
-from ..scene_change import change_scene_timing, error_text, output_path, scene_rate
+from ..scene_change import FRAME_START, change_scene_timing, error_text, output_path, scene_rate
 
 
 def _file_paths(operator) -> list[str]:
@@ -69,18 +73,19 @@ def import_clips(operator, context) -> None:
         listed = {c.source_path: c for c in scene.motion_tensor.clips}
         new = [m for m in motions if os.path.abspath(m.source) not in listed]
         labels = dict(zip((m.source for m in new), _batch_labels(scene, [m.source for m in new])))
-        created, refreshed, resampled, longest = set(), [], set(), 0
+        created, refreshed, own_rates, longest = set(), [], set(), 0
         for done, motion in enumerate(motions):
             clip = listed.get(os.path.abspath(motion.source))
             if clip is None:
                 clip = _new_clip(scene, motion, labels[motion.source])
             else:  # a file already listed is read again, keeping its labels
                 refreshed.append(clip)
-            keyed = motion if operator.use_clip_frame_rate else at_scene_rate(motion, scene)
-            if keyed is not motion:
-                resampled.add(f"{motion.fps:.4g}")
-            created.add(_key_clip(context, clip, motion, keyed))
-            longest = max(longest, keyed.n_frames)
+            frames = None if operator.use_clip_frame_rate else clip_key_frames(motion, scene)
+            if frames is not None:
+                own_rates.add(f"{motion.fps:.4g}")
+            created.add(_key_clip(context, clip, motion, frames))
+            # the scene frames up to its last key, a fractional one included
+            longest = max(longest, math.ceil(clip.action.frame_range[1] - FRAME_TOLERANCE) - FRAME_START + 1)
             window_manager.progress_update(len(paths) + done + 1)
     finally:
         window_manager.progress_end()
@@ -96,8 +101,8 @@ def import_clips(operator, context) -> None:
     operator.report({'INFO'}, f"Imported {len(clips) - len(refreshed)} clips on {n_new or 'existing'} "
                               f"armature(s) in {time.perf_counter() - started:.2f} s"
                               + (f", refreshed {len(refreshed)} already listed" if refreshed else "")
-                              + (f", resampled from {'/'.join(sorted(resampled))} fps to the scene's "
-                                 f"{rate:.4g} fps" if resampled else "")
+                              + (f", keyed at their own {'/'.join(sorted(own_rates))} fps on the scene's "
+                                 f"{rate:.4g} fps timeline" if own_rates else "")
                               + (f", skipped {len(skipped)}" if skipped else ""))
 
 
@@ -147,9 +152,10 @@ def _new_clip(scene, motion, labels: dict):
     return clip
 
 
-def _key_clip(context, clip, motion, keyed):
-    """Key ``keyed`` (``motion`` at the rate its keys go at) for ``clip`` (its own Action, rewritten,
-    when it has one) on its skeleton's armature; the clip keeps ``motion``'s rate and frame count.
+def _key_clip(context, clip, motion, frames):
+    """Key ``motion`` on ``frames`` (its frames' scene frames; None: the whole frames) for ``clip`` (its
+    own Action, rewritten, when it has one) on its skeleton's armature; the clip keeps ``motion``'s rate
+    and frame count.
 
     Returns the armature when it had to be made.
     """
@@ -158,7 +164,7 @@ def _key_clip(context, clip, motion, keyed):
     made = None
     if obj is None:
         obj = made = create_armature(context, skeleton, _armature_name(skeleton, motion))
-    clip.action = write_action(obj, keyed, action=clip.action, name=clip.name)
+    clip.action = write_action(obj, motion, action=clip.action, name=clip.name, frames=frames)
     clip.name = clip.action.name
     clip.armature = obj
     clip.source_path = os.path.abspath(motion.source)
@@ -191,9 +197,10 @@ def partial_read_warning(clips) -> str | None:
 
 
 def export_bvh(operator, context) -> None:
-    """Export BVH: the active MotionTensor armature's Action as a BVH file."""
+    """Export BVH: the active MotionTensor armature's Action as a BVH file, at its speed at the scene's
+    rate (a clip keyed at its own rate resampled by the core)."""
     obj = active_clip_armature(context)
     path = output_path(operator.filepath, operator.filename_ext)
-    motion = motion_from_action(obj)
+    motion = at_scene_rate(motion_from_action(obj), context.scene)
     save_bvh(motion, path)
     operator.report({'INFO'}, f"Wrote {motion.n_frames} frames of {motion.name!r} to {path}")

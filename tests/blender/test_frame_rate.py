@@ -1,12 +1,14 @@
-"""Import at the scene's frame rate (issue 14 §3): the scene's fps and frame range change only when asked.
+"""Frame rates at Import (issue 14 §3, issue 25 §4): the scene's fps and frame range change only when asked.
 
-A 120 Hz HDM05 capture imported into a 24 fps scene is keyed 24 times a
-second, resampled by the core (slerp), and reads back from its Action at
-24 fps over the same duration; Use Clip Frame Rate keys every captured frame
-and sets the scene's rate instead; Update Scene Duration sets the range.
-The model's outputs (the synthesis target, live or not, with its estimated
-error, Compare's figures, Retarget from the target with the model's contacts)
-are keyed at a 24 fps scene's rate the same way when Match Scene Timing is off.
+A 120 Hz HDM05 capture imported into a 24 fps scene keys every captured
+frame at its own time on the scene's timeline (0.2 frames apart, linear
+between them), so it plays at its speed and reads back at 120 fps with every
+sample: the same clips imported so and with Use Clip Frame Rate build the same
+model.  Use Clip Frame Rate keys every captured frame on a whole frame and
+sets the scene's rate instead; Update Scene Duration sets the range.  The
+model's outputs (the synthesis target, live or not, with its estimated error,
+Compare's figures, Retarget from the target with the model's contacts) are
+keyed on a 24 fps scene's frames, resampled, when Match Scene Timing is off.
 """
 
 import importlib
@@ -59,43 +61,72 @@ def float32_tolerance(bridge, motion) -> float:
     return 4 * np.finfo(np.float32).eps * (depth.max() + 1) * extent
 
 
-def pose_error(bridge, obj, motion, frames) -> float:
-    """Largest distance (m) between the evaluated bone heads at scene ``frames`` and ``motion``'s joints."""
-    expected = bridge.to_blender_space(motion.positions()[np.array(frames) - 1], motion.skeleton.up_axis)
+def heads_error(bridge, obj, motion, frames, subframe: float = 0.0) -> float:
+    """Largest distance (m) between the evaluated bone heads at scene ``frames`` (plus ``subframe``) and
+    ``motion``'s joints, its frame ``i`` against ``frames[i]``."""
+    expected = bridge.to_blender_space(motion.positions(), motion.skeleton.up_axis)
     names = [b.name for b in obj.pose.bones]
     order = [names.index(n) for n in motion.skeleton.names]
-    return float(np.abs(evaluated_heads(obj, frames)[:, order] - expected).max())
+    return float(np.abs(evaluated_heads(obj, frames, subframe)[:, order] - expected).max())
 
 
-def test_a_120_hz_clip_in_a_24_fps_scene_is_keyed_at_24_fps(scene_24, registered, bridge, mocap_dir,
-                                                             capsys, names):
+def pose_error(bridge, obj, motion, frames, subframe: float = 0.0) -> float:
+    """:func:`heads_error` of scene ``frames`` against ``motion``'s frames ``frames - 1``."""
+    return heads_error(bridge, obj, motion[np.array(frames) - 1], frames, subframe)
+
+
+def interpolation_kinds(bridge, action) -> set:
+    channels, _ = bridge.action_channels(action)
+    return {k.interpolation for fcurve in channels.fcurves for k in fcurve.keyframe_points}
+
+
+def played(registered, captured, positions: np.ndarray):
+    """``captured`` at fractional frame ``positions`` as Blender plays linear keys: each quaternion
+    component and the root's translation linear between the two samples, the quaternion normalised
+    (the keyed bone-space quaternion is a fixed linear map of the core's local one, so lerping either
+    is the same; the keys are made continuous in time, as written)."""
+    core = registered.motion_tensor
+    rotations = core.rotations.make_continuous(captured.rotations, axis=0)
+    below = np.minimum(np.floor(positions).astype(int), captured.n_frames - 2)
+    t = (positions - below)[:, None, None]
+    mixed = (1 - t) * rotations[below] + t * rotations[below + 1]
+    translation = (1 - t[:, 0]) * captured.root_translation[below] + t[:, 0] * captured.root_translation[below + 1]
+    return core.Motion(captured.skeleton, fps=captured.fps, root_translation=translation,
+                       rotations=mixed / np.linalg.norm(mixed, axis=-1, keepdims=True))
+
+
+def test_a_120_hz_clip_in_a_24_fps_scene_keys_every_captured_frame_at_its_time(
+        scene_24, registered, bridge, mocap_dir, capsys, names):
     path, = existing(mocap_dir, [CLIP])
     before = timing(scene_24)
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
     assert timing(scene_24) == before
-    assert "resampled from 120 fps to the scene's 24 fps" in capsys.readouterr().out
+    assert "keyed at their own 120 fps on the scene's 24 fps timeline" in capsys.readouterr().out
     captured = registered.motion_tensor.formats.load(path)
     clip = scene_24.motion_tensor.clips[0]
     assert clip.fps == captured.fps == 120.0 and clip.frames == captured.n_frames  # the capture's
-    span = (captured.n_frames - 1) / captured.fps
-    n_keys = math.floor(span * 24) + 1
-    assert abs(n_keys - (captured.duration * 24 + 1)) < 1
     keys = key_frames(bridge, clip.action)
-    assert keys.shape[1] == n_keys and (keys == np.arange(1, n_keys + 1)).all()
-    assert clip.action[names.FPS_PROPERTY] == 24.0
+    times = (1 + np.arange(captured.n_frames) * 24 / 120).astype(np.float32)  # captured frame k at k / 120 s
+    assert keys.shape[1] == captured.n_frames and (keys == times).all()
+    assert interpolation_kinds(bridge, clip.action) == {'LINEAR'}
+    assert clip.action[names.FPS_PROPERTY] == 120.0
+    assert tuple(clip.action.frame_range) == pytest.approx((1, times[-1]))
     from panel_layout import draw_panels
-    assert ("label", f"Captured at 120 fps, {captured.n_frames} frames, keyed at 24 fps") in draw_panels(("clips",))
+    assert ("label", f"Captured at 120 fps, {captured.n_frames} frames, keyed at its 120 fps on the scene's "
+                     "24 fps timeline") in draw_panels(("clips",))
 
-    keyed = registered.motion_tensor.resample(captured, fps=24)
-    frames = sorted({1, 2, n_keys // 3, n_keys // 2, n_keys})
     tolerance = float32_tolerance(bridge, captured)
-    assert pose_error(bridge, clip.armature, keyed, frames) < tolerance
-    # 120 / 24 = 5: scene frame f (time (f - 1) / 24 s) shows captured frame 5 (f - 1) itself
+    n_frames = math.floor(times[-1])
+    frames = sorted({1, 2, n_frames // 3, n_frames // 2, n_frames})
+    # 120 / 24 = 5: scene frame f (time (f - 1) / 24 s) shows captured frame 5 (f - 1) itself ...
     assert pose_error(bridge, clip.armature, captured[::5], frames) < tolerance
+    # ... and a tenth of a frame later the pose halfway to the next sample (slerp's, there)
+    halfway = registered.motion_tensor.resample(captured, fps=240)[1::10]
+    assert pose_error(bridge, clip.armature, halfway, frames, subframe=0.1) < tolerance
 
     back = bridge.motion_from_action(clip.armature, clip.action)
-    assert back.fps == 24.0 and back.n_frames == n_keys
-    assert abs(back.duration - captured.duration) <= 1 / 24
+    assert back.fps == 120.0 and back.n_frames == captured.n_frames
+    assert np.abs(back.positions() - captured.positions()).max() < tolerance
 
 
 def test_use_clip_frame_rate_sets_the_scene_rate_and_keys_every_frame(scene_24, registered, bridge,
@@ -119,9 +150,9 @@ def test_use_clip_frame_rate_sets_the_scene_rate_and_keys_every_frame(scene_24, 
 def test_update_scene_duration_sets_only_the_frame_range(scene_24, registered, mocap_dir, capsys):
     path, = existing(mocap_dir, [CLIP])
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path), update_scene_duration=True) == {'FINISHED'}
-    n_keys = len(registered.motion_tensor.resample(
-        registered.motion_tensor.formats.load(path), fps=24))
-    assert timing(scene_24) == (24, 1.0, 1, n_keys)
+    last_key = 1 + (registered.motion_tensor.formats.load(path).n_frames - 1) * 24 / 120
+    n_keys = math.ceil(last_key)  # the scene frames up to the last captured frame's time
+    assert n_keys > last_key and timing(scene_24) == (24, 1.0, 1, n_keys)
     assert f"Scene timing set to 24 fps, frames 1-{n_keys} (was 24 fps, frames 1-250); untick Update " \
            "Scene Duration to keep it" in capsys.readouterr().out
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path), use_clip_frame_rate=True,
@@ -131,7 +162,9 @@ def test_update_scene_duration_sets_only_the_frame_range(scene_24, registered, m
     assert "untick Use Clip Frame Rate and Update Scene Duration to keep it" in capsys.readouterr().out
 
 
-def test_a_non_integer_scene_rate(clean_scene, registered, bridge, mocap_dir):
+def test_a_non_integer_scene_rate(clean_scene, registered, bridge, mocap_dir, names):
+    """At 29.97 fps no scene frame is on a captured one: each shows its time's pose, linear between the
+    two samples around it, as Blender plays the keys."""
     scene = clean_scene
     scene.render.fps, scene.render.fps_base = 30, 1.001
     before = timing(scene)
@@ -140,14 +173,15 @@ def test_a_non_integer_scene_rate(clean_scene, registered, bridge, mocap_dir):
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
     assert timing(scene) == before
     captured = registered.motion_tensor.formats.load(path)
-    keyed = registered.motion_tensor.resample(captured, fps=rate)
     clip = scene.motion_tensor.clips[0]
-    assert key_frames(bridge, clip.action).shape[1] == keyed.n_frames == math.floor(
-        (captured.n_frames - 1) / 120 * rate) + 1
-    frames = sorted({1, 2, keyed.n_frames // 2, keyed.n_frames})
-    assert pose_error(bridge, clip.armature, keyed, frames) < float32_tolerance(bridge, captured)
+    keys = key_frames(bridge, clip.action)
+    np.testing.assert_allclose(keys[0], 1 + np.arange(captured.n_frames) * rate / 120, rtol=0, atol=2e-4)
+    n_frames = math.floor(keys[0, -1])
+    frames = np.array(sorted({1, 2, n_frames // 2, n_frames}))
+    shown = played(registered, captured, (frames - 1) * 120 / rate)  # scene frame f is at (f - 1) / rate s
+    assert heads_error(bridge, clip.armature, shown, frames) < float32_tolerance(bridge, captured)
     back = bridge.motion_from_action(clip.armature, clip.action)
-    assert back.fps == pytest.approx(rate, rel=1e-12) and abs(back.duration - captured.duration) <= 1 / rate
+    assert back.fps == 120.0 and back.n_frames == captured.n_frames
 
 
 def test_import_is_one_undo_step(scene_24, mocap_dir):
@@ -176,19 +210,23 @@ def mixed_rates(mocap_dir, tmp_path):
     return [str(tmp_path / s.name) for s in sources]
 
 
-def test_clips_of_different_rates_are_each_keyed_at_the_scene_rate(scene_24, registered, bridge,
-                                                                   mixed_rates, capsys, names):
+def test_clips_of_different_rates_are_each_keyed_at_their_own(scene_24, registered, bridge, mixed_rates, capsys,
+                                                             names):
     assert import_clips(mixed_rates) == {'FINISHED'}
     printed = capsys.readouterr().out
-    assert "different frame rates" not in printed and "resampled from 30 fps to the scene's 24" in printed
+    assert "different frame rates" not in printed
+    assert "keyed at their own 30 fps on the scene's 24 fps timeline" in printed
     walk, mocapbank = scene_24.motion_tensor.clips
     assert (round(walk.fps), round(mocapbank.fps)) == (24, 30) and timing(scene_24) == (24, 1.0, 1, 250)
-    # walk01's Frame Time 0.0416667 is 23.99998 fps: its keys stay its captured frames
+    # walk01's Frame Time 0.0416667 is 23.99998 fps, the scene's rate (same_rate): its frames on whole frames
     assert walk.action[names.FPS_PROPERTY] == pytest.approx(walk.fps, rel=1e-7)  # the clip's is a float32
-    assert key_frames(bridge, walk.action).shape[1] == walk.frames
-    assert mocapbank.action[names.FPS_PROPERTY] == 24.0
-    back = bridge.motion_from_action(mocapbank.armature, mocapbank.action)
-    assert back.n_frames == math.floor((mocapbank.frames - 1) / mocapbank.fps * 24) + 1
+    assert (key_frames(bridge, walk.action) == np.arange(1, walk.frames + 1)).all()
+    assert mocapbank.action[names.FPS_PROPERTY] == pytest.approx(mocapbank.fps, rel=1e-7)
+    keys = key_frames(bridge, mocapbank.action)
+    np.testing.assert_allclose(keys[0], 1 + np.arange(mocapbank.frames) * 24 / mocapbank.fps, rtol=0, atol=1e-4)
+    for clip in (walk, mocapbank):
+        back = bridge.motion_from_action(clip.armature, clip.action)
+        assert back.n_frames == clip.frames and back.fps == pytest.approx(clip.fps, rel=1e-7)
 
 
 def test_clips_of_different_rates_at_the_clip_rate_warn(scene_24, mixed_rates, capsys):
@@ -201,17 +239,21 @@ def test_a_refresh_follows_the_scene_rate(scene_24, registered, bridge, mocap_di
     path, = existing(mocap_dir, [CLIP])
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path), use_clip_frame_rate=True) == {'FINISHED'}
     clip = scene_24.motion_tensor.clips[0]
-    assert key_frames(bridge, clip.action).shape[1] == clip.frames
+    assert (key_frames(bridge, clip.action) == np.arange(1, clip.frames + 1)).all()
     scene_24.render.fps = 24
+    from panel_layout import draw_panels
+    assert ("label", f"Captured at 120 fps, {clip.frames} frames, keyed frame for frame: plays 0.2x its speed "
+                     "at the scene's 24 fps") in draw_panels(("clips",))
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
     assert len(scene_24.motion_tensor.clips) == 1 and scene_24.render.fps == 24
-    n_keys = math.floor((clip.frames - 1) / 120 * 24) + 1
-    assert key_frames(bridge, clip.action).shape[1] == n_keys and clip.action[names.FPS_PROPERTY] == 24.0
+    keys = key_frames(bridge, clip.action)
+    assert (keys == (1 + np.arange(clip.frames) * 24 / 120).astype(np.float32)).all()
+    assert clip.action[names.FPS_PROPERTY] == 120.0
     assert (clip.fps, clip.frames) == (120.0, registered.motion_tensor.formats.load(path).n_frames)
-    assert bridge.motion_from_action(clip.armature, clip.action).n_frames == n_keys
+    assert bridge.motion_from_action(clip.armature, clip.action).n_frames == clip.frames
 
 
-def test_export_of_a_resampled_clip_writes_the_scene_rate(scene_24, registered, mocap_dir, tmp_path):
+def test_export_of_a_clip_keyed_at_its_own_rate_writes_the_scene_rate(scene_24, registered, mocap_dir, tmp_path):
     path, = existing(mocap_dir, [CLIP])
     assert bpy.ops.motion_tensor.import_clips(filepath=str(path)) == {'FINISHED'}
     exported = tmp_path / "at_24.bvh"
@@ -223,11 +265,22 @@ def test_export_of_a_resampled_clip_writes_the_scene_rate(scene_24, registered, 
     np.testing.assert_allclose(again.positions(), keyed.positions(), atol=1e-5)
 
 
-def test_build_analyse_and_add_warn_about_clips_keyed_below_the_model_rate(scene_24, mocap_dir, capsys):
+def keyed_as_before(registered, bridge, clip) -> None:
+    """Key ``clip`` at the scene's 24 fps, resampled, as Import did before issue 25 §4 (and as a .blend
+    saved then holds): 24 keys a second of a 120 Hz capture."""
+    captured = registered.motion_tensor.formats.load(clip.source_path)
+    bridge.write_action(clip.armature, registered.motion_tensor.resample(captured, fps=24), action=clip.action)
+
+
+def test_build_analyse_and_add_warn_about_clips_keyed_below_the_model_rate(scene_24, registered, bridge,
+                                                                           mocap_dir, capsys):
     folder = mocap_dir / "hdm05" / "cut_amc" / "grabHighR"
     files = [{"name": n} for n in CLIPS["grabHighR"][:2]]
     assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=files) == {'FINISHED'}
-    capsys.readouterr()
+    assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
+    assert "keyed below" not in capsys.readouterr().out  # every captured frame is keyed, at 24 fps too
+    for clip in scene_24.motion_tensor.clips:
+        keyed_as_before(registered, bridge, clip)
     assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
     names = [c.name for c in scene_24.motion_tensor.clips]
     assert f"2 clip(s) are keyed below the model's 30 fps, so the model misses captured detail: " \
@@ -237,8 +290,9 @@ def test_build_analyse_and_add_warn_about_clips_keyed_below_the_model_rate(scene
     assert bpy.ops.motion_tensor.analyse_clip() == {'FINISHED'}
     assert f"1 clip(s) are keyed below the model's 30 fps, so the analysis misses captured detail: " \
            f"{names[0]} (24 of 120 fps)" in capsys.readouterr().out
-    new = CLIPS["grabHighR"][2]   # another actor's take, keyed at 24 fps too
+    new = CLIPS["grabHighR"][2]   # another actor's take, keyed at 24 fps as before too
     assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=[{"name": new}]) == {'FINISHED'}
+    keyed_as_before(registered, bridge, scene_24.motion_tensor.clips[-1])
     scene_24.motion_tensor.active_clip_index = len(scene_24.motion_tensor.clips) - 1
     capsys.readouterr()
     assert bpy.ops.motion_tensor.add_to_model() == {'FINISHED'}
@@ -404,3 +458,49 @@ def test_a_retarget_of_the_synthesis_in_a_24_fps_scene_keys_its_seconds_with_its
         assert_plays_at_its_speed(bridge, names, action, motion, n_keys)
         assert taken[-1] is not None and taken[-1].shape == (n_keys, 2)
         np.testing.assert_array_equal(taken[-1], expected_contacts(motion, n_keys))
+
+
+# --- one truth for frame rates (issue 25 §4): a clip's keys hold every captured frame at its time ---
+
+RANKS = {"frame": 12, "dof": 16}
+
+
+def built_tensor(registered, scene, mocap_dir, use_clip_frame_rate: bool):
+    """The model_clips' 8 clips imported into ``scene`` (24 fps) with or without Use Clip Frame Rate, built:
+    the tensor's data and E_total at :data:`RANKS`."""
+    for style, files in CLIPS.items():
+        assert bpy.ops.motion_tensor.import_clips(
+            directory=str(mocap_dir / "hdm05" / "cut_amc" / style), files=[{"name": f} for f in files],
+            use_clip_frame_rate=use_clip_frame_rate) == {'FINISHED'}
+    assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
+    model = registered.operators.packed_model.scene_model(scene)
+    return model.tensor.data, model.truncate(RANKS).e_total()
+
+
+def test_a_24_fps_import_builds_the_model_of_a_clip_rate_import(scene_24, registered, mocap_dir):
+    at_24, e_24 = built_tensor(registered, scene_24, mocap_dir, use_clip_frame_rate=False)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    at_clip_rate, e_clip_rate = built_tensor(registered, scene, mocap_dir, use_clip_frame_rate=True)
+    assert at_24.shape == at_clip_rate.shape
+    apart = np.abs(at_24 - at_clip_rate).max() / np.abs(at_clip_rate).max()
+    print(f"E_total at {RANKS}: {e_24:.4f} deg from a 24 fps import, {e_clip_rate:.4f} deg at the clips' rate; "
+          f"tensors {apart:.2g} apart (relative)")
+    assert apart <= 1e-6
+    assert abs(e_24 - e_clip_rate) <= 1e-3 * e_clip_rate
+
+
+def test_keys_at_their_times_read_as_even_however_late_on_the_timeline(registered):
+    """Blender keeps key times in float32: a 14-minute 120 Hz capture on a 24 fps timeline ends past frame
+    20,000, where float32 steps by 0.002 frames, and its keys, 0.2 frames apart, still read on their
+    times; keys moved off the even spacing are read on the whole frames, as Blender plays them."""
+    timing = registered.operators.bridge.timing
+    times = (1 + np.arange(100_000) * 24 / 120).astype(np.float32).astype(float)
+    assert np.abs(np.diff(times) - 0.2).max() > timing.FRAME_TOLERANCE  # float32's own steps, late on
+    frames, step = timing.sample_frames(times)
+    assert frames is times and step == pytest.approx(0.2, rel=1e-6)
+    edited = times[:50].copy()
+    edited[20] += 0.05
+    frames, step = timing.sample_frames(edited)
+    assert step == 1.0 and (frames == np.arange(1, math.ceil(edited[-1]) + 1)).all()
