@@ -35,6 +35,9 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
     target: StringProperty(name="Target", description="Your armature (default: the Retarget panel's)")
     fix_feet: BoolProperty(name="Fix Feet", default=True,
                            description="Hold each foot where it lands while in contact (the source's contacts)")
+    rigify_ik: BoolProperty(name="Rigify IK", default=False,
+                            description="On a generated Rigify rig, key the legs and arms in IK (foot and hand "
+                                        "IK controls, pole targets, IK/FK switch to IK); off: FK")
     use_nla: BoolProperty(name="Push to NLA", default=False,
                           description="Add the result as an NLA strip instead of replacing the active action")
     root_motion: EnumProperty(**ROOT_MOTION)

@@ -171,6 +171,9 @@ class MotionTensorRetargetSettings(bpy.types.PropertyGroup):
                             description="Your armature: Retarget keys the motion on it")
     fix_feet: BoolProperty(name="Fix Feet", default=True,
                            description="Hold each foot where it lands while in contact")
+    rigify_ik: BoolProperty(name="Rigify IK", default=False,
+                            description="On a generated Rigify rig, key the legs and arms in IK (foot and hand "
+                                        "IK controls, pole targets, IK/FK switch to IK); off: FK")
     bone_map: CollectionProperty(type=MotionTensorBonePair, name="Bone Map")
     active_pair_index: IntProperty(name="Active Pair", min=0)
     map_source: StringProperty(name="Map Source", options={'HIDDEN'},

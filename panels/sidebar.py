@@ -297,6 +297,7 @@ class VIEW3D_PT_motion_tensor_retarget(_MotionTensorPanel, bpy.types.Panel):
         layout = self.layout
         layout.prop(settings, "target")
         layout.prop(settings, "fix_feet")
+        layout.prop(settings, "rigify_ik")
         row = layout.row(align=True)
         row.operator("motion_tensor.find_bone_map", icon='BONE_DATA')
         row.operator("motion_tensor.load_bone_map", text="Load", icon='IMPORT')
@@ -310,7 +311,8 @@ class VIEW3D_PT_motion_tensor_retarget(_MotionTensorPanel, bpy.types.Panel):
             layout.label(text=settings.feet_summary[:1].upper() + settings.feet_summary[1:])
         row = layout.row()
         row.enabled = settings.target is not None
-        row.operator("motion_tensor.retarget", icon='ARMATURE_DATA').fix_feet = settings.fix_feet
+        retarget = row.operator("motion_tensor.retarget", icon='ARMATURE_DATA')
+        retarget.fix_feet, retarget.rigify_ik = settings.fix_feet, settings.rigify_ik
         row.operator("motion_tensor.export_retarget_bvh", text="Export BVH", icon='EXPORT')
         batch = layout.row()
         batch.enabled = settings.target is not None

@@ -1,5 +1,6 @@
 """The retargeted motion keyed on the target: a plain rig on its mapped bones, a generated Rigify rig
-on its FK controls (:mod:`.rigify`); pushed to the NLA on request.  Only mapped bones (and the root)
+on its controls, FK or IK (:mod:`.rigify`, solved in closed form by :mod:`.rigify_solve`); pushed to
+the NLA on request.  Only mapped bones (and the root)
 are keyed, so the rig's other bones (face, twist, props) keep whatever the user gave them."""
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ import re
 
 from ..bridge.keys import action_channels
 from ..bridge.rig_actions import write_rig_action
-from . import rigify
+from . import rigify, rigify_solve
 
 #: Blender keeps a name to 63 bytes (its 64-byte buffers end in a terminator) and cuts what is longer.
 NAME_BYTES = 63
@@ -20,12 +21,16 @@ def keyed_joints(result, pairs: dict) -> dict:
     return {n: n for n in result.skeleton.names if n in keyed}
 
 
-def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None, progress=None):
+def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None, rigify_ik: bool = False):
     """Key the retargeted ``result`` (mapped joints and the root) on ``target``: ``(Action, one line
-    saying which bones took the keys and why)``."""
+    saying which bones took the keys and why)``.  A generated Rigify rig's legs and arms are keyed in
+    IK with ``rigify_ik``; ``view_layer`` evaluates it once to find how its controls set its bones."""
     joints = keyed_joints(result, pairs)
     if rigify.is_generated_rig(target):
-        keys = rigify.solve(view_layer, target, result, list(joints), progress)
+        skeleton = result.skeleton
+        plan = rigify.plan(target, skeleton, list(joints), rigify_ik)
+        relation = rigify_solve.relation(view_layer, target, plan, skeleton.rest_positions())
+        keys = rigify_solve.solve(relation, result)
         return rigify.key_controls(target, keys, result.fps, action, name), rigify.summary(keys)
     action = write_rig_action(target, result, joints, action=action, name=name)
     return action, f"keys on its {len(joints)} mapped bones"

@@ -12,23 +12,22 @@ skeleton has the metarig's tree whatever mechanism lies between; the face rig
 is left out.  The core maps and retargets onto it as onto any rig.
 
 Each joint is keyed on one control, found by Rigify's naming and the ORG
-bone's constraints: its FK control (``thigh_fk.L``, ``spine_fk.001``), else the
-control its ORG bone copies (``shoulder.L``, ``head``), else the control named
-like it (``f_index.01.L``), else the control sharing its head and direction
-(``neck``); a joint with none is keyed on its DEF bone if that has no
-constraint, else left to follow its neighbours (the report lists it).  Limbs
-are switched to FK (``IK_FK`` keyed 1), and the topmost control above the
-root joint's (``torso``) takes the root's position and turn.
+bone's constraints (:func:`plan`): its FK control (``thigh_fk.L``,
+``spine_fk.001``), else the control its ORG bone copies (``shoulder.L``,
+``head``), else the control named like it (``f_index.01.L``), else the control
+sharing its head and direction (``neck``); a joint with none is keyed on its
+DEF bone if that has no constraint, else left to follow its neighbours (the
+report lists it).  The topmost control above the root joint's (``torso``)
+takes the root's position and turn.  With IK the legs and arms are keyed as
+animators key them: the end's IK control (``foot_ik.L``, ``hand_ik.L``, with
+its position), the pole target (``thigh_ik_target.L``) in the plane of the
+limb's bend, the tail's IK control (``toe_ik.L``) and ``IK_FK`` 0 with the
+pole switched on; without, every limb is FK (``IK_FK`` 1).  The follow
+switches are keyed so that every part inherits its parent's rotation
+(:data:`.rigify_names.FOLLOW_CHAIN`), which the motion's rotations assume.
 
-The keys are found by evaluation, so they hold whatever mechanism lies between
-a control and its bone: per frame every control is turned by the world
-rotation its bone still misses (the ORG bone where that copies the control,
-else only the swing onto the DEF bone's direction), the root control moved by
-what the root joint's head misses, and the depsgraph updated, until all are
-within :data:`TOLERANCE_DEGREES`; then the controls' ``matrix_basis`` are read.
-All keys are written at the end; the scene's frame is untouched and the pose
-put back.  This costs depsgraph updates per frame, too slow for the live
-sliders, which therefore do not follow onto a generated rig.
+How each control sets its bone is found once per rig and solved per frame
+with array maths (:mod:`.rigify_solve`).
 """
 
 from __future__ import annotations
@@ -36,21 +35,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from mathutils import Matrix
 
-from ...motion_tensor.rotations import matrix_to_quat, nearest_rotation, quat_to_matrix, swing_between
 from ..bridge.armature import bone_matrices
 from ..bridge.rig_actions import write_pose_action
 from .rigify_names import (
-    IK_FK, ORG_FACE, ORG_PREFIX, DEF_PREFIX, RIG_ID, base_name, deform_name, fk_name, is_control, org_name,
-    switch_path, unnumbered,
+    FOLLOW_CHAIN, IK_FK, IK_STRETCH, ORG_FACE, ORG_PREFIX, DEF_PREFIX, POLE_VECTOR, RIG_ID, base_name, deform_name, fk_name,
+    ik_name, is_control, limb_of_master, org_name, pole_name, property_path, unnumbered,
 )
 
-#: A frame is solved when every control's bone is within this angle (degrees) ...
-TOLERANCE_DEGREES = 0.05
-#: ... and the root joint's head within this distance (metres) of the retargeted pose.
-TOLERANCE_METRES = 1e-4
-_MAX_PASSES = 16
 _SAME_PLACE = 1e-4  # metres
 _SAME_DIRECTION = np.cos(np.radians(10.0))
 
@@ -80,18 +72,45 @@ def body_bones(obj) -> tuple[list[str], dict]:
 
 @dataclass(frozen=True)
 class Control:
-    """A pose bone keyed for one joint, and the bone whose pose it sets."""
+    """A pose bone keyed for one joint (``joint``; -1: a pole), and the bone whose pose it sets."""
 
     bone: str
     joint: int
-    follower: str
+    follower: str  # '' : turned with its joint from its own rest (the root control), or a pole
     turns: bool  # the follower copies the control's whole turn; else only its direction is set
+    located: bool = False  # keyed with a location too (IK controls, the root control, poles)
+
+
+@dataclass(frozen=True)
+class Limb:
+    """A leg or arm keyed in IK: its master (switches), first/middle/end joints and pole control."""
+
+    master: str
+    joints: tuple
+    pole: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a generated rig is keyed on for a set of joints: controls, the root control, IK limbs,
+    the constant switches ``(bone, property, value)``, and joints no control poses."""
+
+    controls: tuple
+    root: str
+    limbs: tuple
+    switches: tuple
+    left: tuple
+
+
+def _copied(obj, bone: str) -> list[str]:
+    """The subtargets the ORG bone of ``bone`` copies (FK first, then IK, as limb_rigs.py adds them)."""
+    organ = obj.pose.bones.get(org_name(bone))
+    return [c.subtarget for c in (organ.constraints if organ is not None else ()) if c.type == 'COPY_TRANSFORMS']
 
 
 def _candidates(obj, bone: str, rest: dict):
     """``(control, turns)`` pairs for the joint of DEF ``bone``, in the module notes' order."""
-    organ = obj.pose.bones.get(org_name(bone))
-    copied = [c.subtarget for c in (organ.constraints if organ is not None else ()) if c.type == 'COPY_TRANSFORMS']
+    copied = _copied(obj, bone)
     fk = fk_name(bone)
     yield fk, fk in copied
     yield from ((name, True) for name in copied)
@@ -103,26 +122,59 @@ def _candidates(obj, bone: str, rest: dict):
             yield name, False
 
 
-def controls(obj, skeleton, joints) -> tuple[list[Control], list[str]]:
-    """The control keyed per joint of ``joints`` (the mapped ones of the body ``skeleton``, named by
-    DEF bones), and those with no control whose DEF bone is constrained (left to follow)."""
+def _limb_chain(obj, first: str) -> list[str]:
+    """The ORG bones of the limb starting at ``first``: each next one the child copying its FK control."""
+    chain, bone = [], obj.pose.bones.get(first)
+    while bone is not None:
+        chain.append(bone.name)
+        bone = next((child for child in bone.children if child.name.startswith(ORG_PREFIX)
+                     and fk_name(child.name) in _copied(obj, child.name)), None)
+    return chain
+
+
+def _ik_limbs(obj, index: dict) -> list[tuple[Limb, list[str]]]:
+    """The limbs whose first three joints are in ``index`` ({DEF bone: joint}) and that have an IK
+    control and a pole: ``(Limb, ORG chain)``."""
     pose = obj.pose.bones
-    rest = dict(zip(obj.data.bones.keys(), bone_matrices(obj.data.bones)))
-    found, left, taken = [], [], set()
-    for j, bone in enumerate(skeleton.names):
-        if bone not in joints:
+    limbs = []
+    for master in (b.name for b in pose if IK_FK in b.keys()):
+        chain = _limb_chain(obj, limb_of_master(master))
+        if len(chain) < 3 or not all(deform_name(b) in index for b in chain[:3]) \
+                or ik_name(chain[2]) not in pose or pole_name(chain[0]) not in pose:
             continue
-        for name, turns in _candidates(obj, bone, rest):
-            if name in pose and is_control(name) and name not in taken:
-                taken.add(name)
-                found.append(Control(name, j, org_name(bone) if turns else bone, turns))
-                break
-        else:
-            if len(pose[bone].constraints):
-                left.append(bone)
-            else:
-                found.append(Control(bone, j, bone, True))
-    return found, left
+        limbs.append((Limb(master, tuple(index[deform_name(b)] for b in chain[:3]), pole_name(chain[0])), chain))
+    return limbs
+
+
+def _ik_chain(obj, master: str) -> list[str]:
+    """The bones of the IK solver chains driven by a limb's master, which may stretch.
+
+    Blender's IK solver takes a chain that may stretch (Rigify gives its two bones ``ik_stretch``
+    0.1) as short as it reaches its target by, though the target is within reach: a bent knee
+    comes out ~1.5 % short and 2 degrees off.  The motion keeps the limbs' lengths, so the keys
+    hold those chains rigid while they play.
+    """
+    chain = []
+    for bone in obj.pose.bones:
+        for constraint in bone.constraints:
+            if constraint.type == 'IK' and constraint.subtarget and _driven_by(obj, bone.name, master):
+                link = bone
+                for _ in range(constraint.chain_count):
+                    if link is None:
+                        break
+                    if link.ik_stretch > 0.0 and link.name not in chain:
+                        chain.append(link.name)
+                    link = link.parent
+    return chain
+
+
+def _driven_by(obj, bone: str, master: str) -> bool:
+    """Whether a driver of ``bone``'s constraints reads a property of ``master`` (the pole switch)."""
+    drivers = obj.animation_data.drivers if obj.animation_data is not None else ()
+    prefix = f'pose.bones["{bone}"].constraints'
+    return any(d.data_path.startswith(prefix) and any(f'pose.bones["{master}"]' in t.data_path
+                                                       for v in d.driver.variables for t in v.targets)
+               for d in drivers)
 
 
 def _root_control(obj, bone: str) -> str:
@@ -135,104 +187,71 @@ def _root_control(obj, bone: str) -> str:
     return top
 
 
-@dataclass
-class Keys:
-    """What :func:`solve` found: per keyed bone its basis rotations, the root control's locations."""
-
-    rotations: dict
-    locations: dict
-    switches: list
-    left: list
-    worst_degrees: float
-
-
-def solve(view_layer, obj, motion, joints, progress=None) -> Keys:
-    """The controls' keys posing ``motion``'s ``joints`` (on the rig's body skeleton; the root's too)
-    on the generated rig ``obj``."""
+def plan(obj, skeleton, joints, ik: bool = False) -> Plan:
+    """What keys pose ``joints`` (the mapped ones of the body ``skeleton``, named by DEF bones; the root
+    joint's always) on the generated rig ``obj``, with the legs and arms in IK when ``ik``."""
     pose = obj.pose.bones
-    keyed, left = controls(obj, motion.skeleton, set(joints) | {motion.skeleton.names[0]})
-    root = motion.skeleton.names[0]
-    root_control = _root_control(obj, next((c.bone for c in keyed if c.joint == 0), root))
-    moved = [c.bone for c in keyed] + ([root_control] if root_control not in {c.bone for c in keyed} else [])
-    switches = [b.name for b in pose if IK_FK in b.keys()]
-    names, rest = obj.data.bones.keys(), bone_matrices(obj.data.bones)
-    index = {name: i for i, name in enumerate(names)}
-    followers = np.array([index[c.follower] for c in keyed], dtype=np.int64)
-    turns = np.array([c.turns for c in keyed])
-    world = quat_to_matrix(motion.world_rotations())
-    wanted = world[:, [c.joint for c in keyed]] @ rest[followers, :3, :3]
-    root_turn = world[:, 0] @ rest[index[root_control], :3, :3]
-    root_head = motion.positions()[:, 0]
-    top = moved.index(root_control)
-    saved = {name: pose[name].matrix_basis.copy() for name in moved}
-    saved_switches = {name: pose[name][IK_FK] for name in switches}
-    animation = obj.animation_data
-    action = animation.action if animation is not None else None
-    slot = getattr(animation, "action_slot", None) if action is not None else None
-    basis = np.empty((motion.n_frames, len(moved), 4))
-    locations = np.empty((motion.n_frames, 3))
-    worst = 0.0
-    try:
-        if action is not None:  # its keys would put the pose back on every update
-            animation.action = None
-        for name in switches:
-            pose[name][IK_FK] = 1.0
-        obj.update_tag()
-        view_layer.update()
-        for f in range(motion.n_frames):
-            for _ in range(_MAX_PASSES):
-                now = bone_matrices(pose, "matrix")
-                current = nearest_rotation(now[followers, :3, :3])  # bones may stretch or shear
-                turn = wanted[f] @ current.transpose(0, 2, 1)
-                turn[~turns] = quat_to_matrix(swing_between(current[~turns, :, 1], wanted[f][~turns, :, 1]))
-                cosine = (np.trace(turn, axis1=1, axis2=2) - 1.0) / 2.0
-                error = np.degrees(np.arccos(np.clip(cosine.min(initial=1.0), -1.0, 1.0)))
-                miss = root_head[f] - now[index[root], :3, 3]
-                if error <= TOLERANCE_DEGREES and np.linalg.norm(miss) <= TOLERANCE_METRES:
-                    break
-                targets = now[[index[name] for name in moved]]
-                targets[:len(keyed), :3, :3] = turn @ targets[:len(keyed), :3, :3]
-                if top == len(keyed):  # a control of its own: turned with the root joint
-                    targets[top, :3, :3] = root_turn[f]
-                targets[top, :3, 3] += miss
-                for name, matrix in zip(moved, targets):
-                    pose[name].matrix = Matrix(matrix.tolist())
-                view_layer.update()
-            worst = max(worst, error)
-            local = bone_matrices(pose, "matrix_basis")[[index[name] for name in moved]]
-            basis[f] = matrix_to_quat(nearest_rotation(local[:, :3, :3]))
-            locations[f] = local[top, :3, 3]
-            if progress is not None:
-                progress((f + 1) / motion.n_frames)
-    finally:
-        for name, matrix in saved.items():
-            pose[name].matrix_basis = matrix
-        for name, value in saved_switches.items():
-            pose[name][IK_FK] = value
-        if action is not None:
-            animation.action = action
-            if slot is not None:
-                animation.action_slot = slot
-        obj.update_tag()
-        view_layer.update()
-    return Keys(rotations=dict(zip(moved, np.swapaxes(basis, 0, 1))), locations={root_control: locations},
-                switches=switches, left=left, worst_degrees=worst)
+    rest = dict(zip(obj.data.bones.keys(), bone_matrices(obj.data.bones)))
+    wanted = set(joints) | {skeleton.names[0]}
+    index = {bone: j for j, bone in enumerate(skeleton.names) if bone in wanted}
+    limbs = _ik_limbs(obj, index) if ik else []
+    found, left, taken, done = [], [], set(), set()
+    for limb, chain in limbs:
+        end, tails = chain[2], chain[3:]
+        found.append(Control(ik_name(end), index[deform_name(end)], org_name(end), True, True))
+        for tail in (t for t in tails if deform_name(t) in index):
+            ik_copy = _copied(obj, tail)[1:2]
+            if ik_copy and is_control(ik_copy[0]):
+                found.append(Control(ik_copy[0], index[deform_name(tail)], org_name(tail), True))
+                done.add(deform_name(tail))
+        found.append(Control(limb.pole, -1, "", False, True))
+        done.update(deform_name(b) for b in chain[:3])
+    taken.update(c.bone for c in found)
+    for bone, j in index.items():
+        if bone in done:
+            continue
+        for name, turns in _candidates(obj, bone, rest):
+            if name in pose and is_control(name) and name not in taken:
+                taken.add(name)
+                found.append(Control(name, j, org_name(bone) if turns else bone, turns))
+                break
+        else:
+            if len(pose[bone].constraints):
+                left.append(bone)
+            else:
+                found.append(Control(bone, j, bone, True))
+    root = _root_control(obj, next((c.bone for c in found if c.joint == 0), skeleton.names[0]))
+    if root in taken:
+        found = [Control(c.bone, c.joint, c.follower, c.turns, True) if c.bone == root else c for c in found]
+    else:
+        found.append(Control(root, 0, "", True, True))
+    in_ik = {limb.master for limb, _ in limbs}
+    switches = [(b.name, IK_FK, 0.0 if b.name in in_ik else 1.0) for b in pose if IK_FK in b.keys()]
+    switches += [(master, POLE_VECTOR, 1.0) for master in sorted(in_ik)]
+    switches += [(b.name, prop, value) for b in pose for prop, value in FOLLOW_CHAIN.items() if prop in b.keys()]
+    switches += [(bone, IK_STRETCH, 0.0) for limb, _ in limbs for bone in _ik_chain(obj, limb.master)]
+    return Plan(tuple(found), root, tuple(limb for limb, _ in limbs), tuple(switches), tuple(left))
 
 
-def key_controls(obj, keys: Keys, fps: float, action=None, name: str = "motion"):
-    """Key :func:`solve`'s result on the controls, with the limbs switched to FK; returns the Action."""
-    switches = [(switch_path(bone), 0, bone, 1.0) for bone in keys.switches]
+def key_controls(obj, keys, fps: float, action=None, name: str = "motion"):
+    """Key :func:`.rigify_solve.solve`'s result on the controls, with the switches; returns the Action."""
+    pose = obj.pose.bones
+    switches = [(property_path(bone, prop, prop in pose[bone].keys()), 0, bone, value)
+                for bone, prop, value in keys.plan.switches]
     return write_pose_action(obj, keys.rotations, keys.locations, fps, action, name, switches)
 
 
-def summary(keys: Keys) -> str:
+def summary(keys) -> str:
     """One line: which bones took keys, and why."""
+    plan_ = keys.plan
     deform = sum(name.startswith(DEF_PREFIX) for name in keys.rotations)
     controls_keyed = len(keys.rotations) - deform
-    text = (f"generated Rigify rig: keys on {controls_keyed} controls (FK, limbs switched to FK; its DEF bones "
-            f"follow constraints)")
+    how = (f"IK legs and arms ({len(plan_.limbs)} with pole targets, IK_FK 0, their IK chains keyed without "
+           "stretch)" if plan_.limbs
+           else "FK, limbs switched to FK")
+    text = f"generated Rigify rig: keys on {controls_keyed} controls ({how}; its DEF bones follow constraints)"
     if deform:
         text += f" and {deform} unconstrained DEF bones"
-    if keys.left:
-        text += f"; no control for {', '.join(base_name(b) for b in keys.left)} (follows its neighbours)"
-    return text + f"; solved to {keys.worst_degrees:.2g} deg"
+    if plan_.left:
+        text += f"; no control for {', '.join(base_name(b) for b in plan_.left)} (follows its neighbours)"
+    return text + f"; solved in closed form, the controls' relation to the bones fixed to {keys.residual:.1g}"

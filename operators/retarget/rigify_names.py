@@ -17,8 +17,18 @@ DEF_PREFIX = "DEF-"
 MECHANISM_PREFIXES = (ORG_PREFIX, MCH_PREFIX, DEF_PREFIX, "VIS_")
 #: Armature-data custom property Rigify stamps on the rigs it generates.
 RIG_ID = "rig_id"
-#: Name of the custom property switching a Rigify limb between IK (0) and FK (1).
+#: Name of the custom property switching a Rigify limb between IK (0) and FK (1), on the limb's
+#: master (``thigh_parent.L``: the first ORG bone's name with ``_parent``, as limb_rigs.py makes it).
 IK_FK = "IK_FK"
+MASTER_SUFFIX = "_parent"
+#: The limb master's switch between the IK chain's own twist (0) and its pole target control (1).
+POLE_VECTOR = "pole_vector"
+#: Follow switches and the values under which the part inherits its parent's rotation, as Rigify
+#: drives them (spine_rigs.py: influence ``1 - x`` of a copy of the root's rotation; limb_rigs.py:
+#: influence ``x``).  Between 0 and 1 the part blends two parents, which no single relation holds.
+#: The pose-bone setting letting Blender's IK solver stretch a chain's bone.
+IK_STRETCH = "ik_stretch"
+FOLLOW_CHAIN = {"neck_follow": 1.0, "head_follow": 1.0, "FK_limb_follow": 0.0}
 #: The face rig's top bone: a metarig's and a generated rig's (its ORG bone).
 FACE = "face"
 ORG_FACE = ORG_PREFIX + FACE
@@ -53,11 +63,31 @@ def fk_name(name: str) -> str:
     return f"{stem}_fk{side or ''}{number or ''}"
 
 
+def ik_name(name: str) -> str:
+    """The IK control of a metarig (or ORG, DEF) bone's name (``foot.L`` -> ``foot_ik.L``)."""
+    stem, side, number = _NAME.match(base_name(name)).groups()
+    return f"{stem}_ik{side or ''}{number or ''}"
+
+
+def pole_name(name: str) -> str:
+    """The pole target control of a limb by its first bone (``thigh.L`` -> ``thigh_ik_target.L``)."""
+    stem, side, number = _NAME.match(base_name(name)).groups()
+    return f"{stem}_ik_target{side or ''}{number or ''}"
+
+
+def limb_of_master(name: str) -> str:
+    """The ORG bone a limb's master is named after (``thigh_parent.L`` -> ``ORG-thigh.L``), or ''."""
+    stem, side, number = _NAME.match(name).groups()
+    if not stem.endswith(MASTER_SUFFIX):
+        return ""
+    return f"{ORG_PREFIX}{stem[:-len(MASTER_SUFFIX)]}{side or ''}{number or ''}"
+
+
 def unnumbered(name: str) -> str:
     """``name`` without its number (a B-bone segment ``DEF-thigh.L.001`` -> ``DEF-thigh.L``)."""
     return _NUMBER.sub("", name)
 
 
-def switch_path(bone: str) -> str:
-    """The data path of a pose bone's IK/FK switch."""
-    return f'pose.bones["{bone}"]["{IK_FK}"]'
+def property_path(bone: str, prop: str = IK_FK, custom: bool = True) -> str:
+    """The data path of a pose bone's custom property (default its IK/FK switch), or of a setting."""
+    return f'pose.bones["{bone}"]["{prop}"]' if custom else f'pose.bones["{bone}"].{prop}'

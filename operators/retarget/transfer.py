@@ -10,6 +10,7 @@ output's (its own contacts only where a mode's weights sum to 0 and no share can
 
 from __future__ import annotations
 
+import bpy
 import numpy as np
 
 from ...motion_tensor.errors import MotionTensorError
@@ -17,11 +18,9 @@ from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, f
     foot_contacts
 from ...motion_tensor.quality import NEAR_FLOOR, motion_quality
 from ...motion_tensor.retarget import floor_on_target, retarget
-from ..bridge.rig_actions import write_rig_action
 from ..names import LIVE_RETARGET_PROPERTY
-from . import rigify
 from .bone_maps import map_for, store_map
-from .keying import keyed_joints
+from .keying import key_retarget
 from .targets import in_metres, metres_per_unit, target_skeleton
 
 #: The model's tensor (by id, kept alive with it) -> its cells' foot contacts (one model is live at a time).
@@ -106,12 +105,12 @@ def follow(scene, synthesis) -> None:
     """The live path's retarget: key the freshly keyed ``synthesis`` on the Retarget panel's rig, its
     live Action rewritten in place (ValueError, LookupError: the Actions stay as they were).
 
-    A generated Rigify rig is left alone: its keys are solved by evaluating the rig, a few seconds for
-    a clip, so Retarget is pressed again after the sliders moved (its report says so).
+    A generated Rigify rig is keyed on its controls (FK, or IK with the panel's Rigify IK) in closed
+    form, the relation of its controls to its bones found on the first change.
     """
     settings = scene.motion_tensor
     target, source = settings.retarget.target, settings.target
-    if target is None or source is None or target == source or rigify.is_generated_rig(target):
+    if target is None or source is None or target == source:
         return
     skeleton = target_skeleton(target)
     pairs, how = map_for(scene, source, target, synthesis.motion.skeleton, skeleton)
@@ -122,6 +121,6 @@ def follow(scene, synthesis) -> None:
                               metres_per_unit=metres_per_unit(scene, target))
     shown = target.animation_data.action if target.animation_data else None
     action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
-    action = write_rig_action(target, result, keyed_joints(result, pairs), action=action,
-                              name=f"{source.name} Live -> {target.name}")
+    action, _ = key_retarget(bpy.context.view_layer, target, result, pairs, f"{source.name} Live -> {target.name}",
+                             action, settings.retarget.rigify_ik)
     action[LIVE_RETARGET_PROPERTY] = target.name

@@ -46,13 +46,8 @@ def retarget_onto(operator, context) -> None:
     name = shortened_name(f"{motion.name} -> {target.name}")
     base = object_base(target)  # before the new Action plays: where the object stands without root motion
     split = root_motion(result, operator.root_motion)
-    window_manager = context.window_manager
-    window_manager.progress_begin(0, 1)
-    try:
-        action, keyed = key_retarget(context.view_layer, target, split.motion, pairs, name,
-                                     progress=window_manager.progress_update)
-    finally:
-        window_manager.progress_end()
+    action, keyed = key_retarget(context.view_layer, target, split.motion, pairs, name,
+                                 rigify_ik=operator.rigify_ik)
     key_object_motion(target, action, split, base)
     pushed = push_to_nla(target, action, name, previous, previous_slot) if operator.use_nla else ""
     if how is not None:
@@ -61,12 +56,11 @@ def retarget_onto(operator, context) -> None:
     settings.target = target
     # The panel shows what an onlooker sees (motion_quality), never the fix's own contacts.
     feet = feet_summary(before, after, units)
+    settings.rigify_ik = operator.rigify_ik  # what the live sliders key the rig with
     settings.skate_before, settings.skate_after = (q.toe_speed_low or 0.0 for q in (before, after))
     settings.feet_summary = feet
-    live = "; the live sliders do not follow a generated rig: Retarget again after moving them" \
-        if rigify.is_generated_rig(target) and is_synthesis(scene, source) else ""
     operator.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
-                              f" ({len(pairs)} bones mapped, {keyed}; {feet}{live}{pushed})"
+                              f" ({len(pairs)} bones mapped, {keyed}; {feet}{pushed})"
                               + root_motion_clause(operator.root_motion))
     fit_scene_range(operator, scene, action)
 

@@ -309,17 +309,6 @@ def test_a_clip_onto_a_generated_rigify_rig_keys_its_fk_controls(clean_scene, mo
     assert abs(np.median(heights[1] / heights[0]) / ratio - 1.0) < 0.05
 
 
-def test_live_sliders_leave_a_generated_rig_alone(scene, generated_blend):
-    rig = add_generated_rig(generated_blend)
-    settings = scene.motion_tensor
-    assert bpy.ops.motion_tensor.synthesize(weights='{"style": [0.5, 0.5]}') == {'FINISHED'}
-    settings.retarget.target = rig
-    settings.live = True
-    style = [w for w in settings.weights if w.mode == "style"]
-    style[0].weight, style[1].weight = 1.0, 0.0
-    assert rig.animation_data is None or rig.animation_data.action is None
-
-
 def test_live_sliders_update_the_retarget_target(scene, ops):
     rig = add_metarig()
     settings = scene.motion_tensor
