@@ -204,11 +204,12 @@ def load_model_file(operator, context) -> None:
 
 def sparse_keys_warning(clips, motions, model_fps: float, missing: str = "the model") -> str | None:
     """A warning naming the clips keyed at fewer frames per second than the model's and with fewer keys
-    than captured frames (imported at a low scene rate), what misses their detail, and the remedy; None
-    when there are none."""
+    than captured frames (resampled to a low scene rate, as Import did before it keyed every captured
+    frame at its time: a .blend saved then), what misses their detail, and the remedy; None when there
+    are none."""
     sparse = [f"{clip.name} ({motion.fps:.4g} of {clip.fps:.4g} fps)" for clip, motion in zip(clips, motions)
               if motion.fps < model_fps and motion.n_frames < clip.frames]
     if not sparse:
         return None
     return (f"{len(sparse)} clip(s) are keyed below the model's {model_fps:.4g} fps, so {missing} misses "
-            f"captured detail: {', '.join(sparse)}; re-import them with Use Clip Frame Rate")
+            f"captured detail: {', '.join(sparse)}; re-import them (Import keys every captured frame)")

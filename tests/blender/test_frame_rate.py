@@ -265,6 +265,34 @@ def test_export_of_a_clip_keyed_at_its_own_rate_writes_the_scene_rate(scene_24, 
     np.testing.assert_allclose(again.positions(), keyed.positions(), atol=1e-5)
 
 
+def test_an_fbx_export_of_a_clip_keyed_at_its_time_bakes_the_scene_frames(scene_24, registered, mocap_dir,
+                                                                           tmp_path):
+    """Blender's FBX exporter bakes the clip at the scene's frames: re-imported, scene frame f holds
+    captured frame 5 (f - 1), as the clip showed it (the exporter's float32 axes and unit change
+    allowing a tenth of a millimetre)."""
+    path, = existing(mocap_dir, [CLIP])
+    assert bpy.ops.motion_tensor.import_clips(filepath=str(path), update_scene_duration=True) == {'FINISHED'}
+    clip = scene_24.motion_tensor.clips[0]
+    frames = np.arange(1, scene_24.frame_end + 1)
+    shown = evaluated_heads(clip.armature, frames)
+    names = [b.name for b in clip.armature.pose.bones]
+    clip.armature.select_set(True)
+    fbx = tmp_path / "clip.fbx"
+    assert bpy.ops.export_scene.fbx(filepath=str(fbx), use_selection=True, object_types={'ARMATURE'},
+                                    bake_anim=True, bake_anim_use_all_actions=False, bake_anim_use_nla_strips=False,
+                                    bake_anim_simplify_factor=0.0, add_leaf_bones=False) == {'FINISHED'}
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = 24, 1.0
+    assert bpy.ops.import_scene.fbx(filepath=str(fbx)) == {'FINISHED'}
+    imported = next(o for o in scene.objects if o.type == 'ARMATURE')
+    start, end = imported.animation_data.action.frame_range
+    assert end - start + 1 == len(frames)
+    again = evaluated_heads(imported, frames + int(start) - 1)
+    order = [[b.name for b in imported.pose.bones].index(n) for n in names]
+    assert np.abs(again[:, order] - shown).max() < 1e-4
+
+
 def keyed_as_before(registered, bridge, clip) -> None:
     """Key ``clip`` at the scene's 24 fps, resampled, as Import did before issue 25 §4 (and as a .blend
     saved then holds): 24 keys a second of a 120 Hz capture."""
@@ -284,8 +312,8 @@ def test_build_analyse_and_add_warn_about_clips_keyed_below_the_model_rate(scene
     assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
     names = [c.name for c in scene_24.motion_tensor.clips]
     assert f"2 clip(s) are keyed below the model's 30 fps, so the model misses captured detail: " \
-           f"{names[0]} (24 of 120 fps), {names[1]} (24 of 120 fps); re-import them with Use Clip " \
-           "Frame Rate" in capsys.readouterr().out
+           f"{names[0]} (24 of 120 fps), {names[1]} (24 of 120 fps); re-import them (Import keys every captured " \
+           "frame)" in capsys.readouterr().out
     scene_24.motion_tensor.active_clip_index = 0
     assert bpy.ops.motion_tensor.analyse_clip() == {'FINISHED'}
     assert f"1 clip(s) are keyed below the model's 30 fps, so the analysis misses captured detail: " \
@@ -298,17 +326,15 @@ def test_build_analyse_and_add_warn_about_clips_keyed_below_the_model_rate(scene
     assert bpy.ops.motion_tensor.add_to_model() == {'FINISHED'}
     added = scene_24.motion_tensor.clips[-1].name
     assert f"so the model misses captured detail: {added} (24 of 120 fps)" in capsys.readouterr().out
-    assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=files,
-                                              use_clip_frame_rate=True) == {'FINISHED'}
+    assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=files) == {'FINISHED'}  # the remedy
     # keys at 120 and 24 fps build one model (resampled to the reference's rate), naming the sparse one
     assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
     out = capsys.readouterr().out
     assert f"1 clip(s) are keyed below the model's 30 fps, so the model misses captured detail: {added} " \
            "(24 of 120 fps)" in out
-    assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=[{"name": new}],
-                                              use_clip_frame_rate=True) == {'FINISHED'}
+    assert bpy.ops.motion_tensor.import_clips(directory=str(folder), files=[{"name": new}]) == {'FINISHED'}
     assert bpy.ops.motion_tensor.build_model(match_scene_timing=False) == {'FINISHED'}
-    assert "keyed below" not in capsys.readouterr().out
+    assert "keyed below" not in capsys.readouterr().out and timing(scene_24) == (24, 1.0, 1, 250)
 
 
 # --- the model's outputs in a scene at another rate (the model is at 30 fps) -------------------------
