@@ -20,13 +20,21 @@ Targets:
   rewrite of the target's Action for a 64-frame synthesis (retarget, foot
   fix with the model's blended contacts, keys) in <= 15 ms.
 
+* issue 27: on the tests' model (grab/deposit, 2 actors x 2 styles x 2 takes, a 76-frame blend at
+  the scene's rate), the median of a slider sweep <= 8 ms without a retarget target, <= 15 ms with
+  the metarig (Fix Feet on), <= 50 ms with a generated Rigify rig (its DEF bones follow), each split
+  stop by stop; Retarget of the blend onto the generated rig <= 1.0 s (``--sliders`` runs only this).
+
 Peers measured in the same run: for the slider, writing the same motion
 into a new Action (the bridge's full path) and keying it with Blender's
 ``keyframe_insert``; for Build, the core alone (``build_tensor`` +
 ``MotionModel`` on the same clips read from their files); for the HOSVD,
 the same HOSVD with no slider update between calls; for the live retarget,
 the slider's own rewrite of the synthesis target (the same slider, no
-retarget target) and the live retarget without the foot fix.
+retarget target) and the live retarget without the foot fix; for issue 27, the sweep without a
+retarget target beside each sweep with one, and for Retarget onto a generated rig, evaluating the
+rig once per frame with the same keys (the least a per-frame solve costs: the one it replaced took
+several depsgraph updates per frame, 4.8-12.4 s for this blend).
 
 Run: ``.venv/bin/python benchmarks/blender_ui.py`` (needs the real clips in
 ``MOTION_TENSOR_DATA``, default ``../shared/mocap``).
@@ -63,6 +71,32 @@ RETARGET_TARGET_S = 0.015
 ESTIMATE_TARGET_S = 0.001
 QUALITY_TARGET_S = 0.001
 RETARGET_FRAMES = 64
+SWEEP_TARGETS_S = {"no retarget target": 0.008, "metarig, Fix Feet on": 0.015,
+                   "generated Rigify rig (FK)": 0.050, "generated Rigify rig (IK)": 0.050}
+RIGIFY_RETARGET_TARGET_S = 1.0
+#: The slider path's stops: (module below the package, attribute, stop).  Nested ones (the timing
+#: blend inside the synthesis) are subtracted from their caller in the report.
+STOPS = [
+    ("motion_tensor.tensor.model", "MotionModel.synthesize", "synthesis"),
+    ("motion_tensor.tensor.model", "blended_timing", "timing blend"),
+    ("motion_tensor.tensor.model", "retime", "timing blend"),
+    ("operators.work.synthesis", "at_scene_rate", "scene-rate resampling"),
+    ("operators.work.synthesis", "source_frames", "source frames"),
+    ("operators.work.synthesis", "overwrite_action_values", "key writing"),
+    ("operators.work.synthesis", "write_action", "key writing"),
+    ("operators.work.synthesis", "_show_estimated_error", "estimated error"),
+    ("operators.work.synthesis", "show_quality", "quality line"),
+    ("operators.retarget.transfer", "synthesis_contacts", "contacts"),
+    ("operators.retarget.transfer", "target_skeleton", "bone map, rig skeleton"),
+    ("operators.retarget.transfer", "map_for", "bone map, rig skeleton"),
+    ("operators.retarget.transfer", "store_map", "bone map, rig skeleton"),
+    ("operators.retarget.transfer", "retarget", "retarget"),
+    ("operators.retarget.transfer", "find_floor", "feet"),
+    ("operators.retarget.transfer", "floor_on_target", "feet"),
+    ("operators.retarget.transfer", "fix_foot_skate", "feet"),
+    ("operators.retarget.transfer", "key_retarget", "keying the target"),
+]
+NESTED = {"synthesis": ("timing blend",)}
 
 
 def load_demo_module():
@@ -293,11 +327,159 @@ def bench_slider(package, n_frames: int) -> float:
     return median, max(estimate, quality)
 
 
+class StopWatches:
+    """Wraps the :data:`STOPS` while in use; ``changes`` holds each slider change's seconds per stop."""
+
+    def __init__(self, package):
+        self.package, self.changes, self._wrapped = package, [], []
+
+    def __enter__(self):
+        for module_name, attribute, stop in STOPS:
+            owner = importlib.import_module(f"{self.package.__name__}.{module_name}")
+            *classes, name = attribute.split(".")
+            for class_name in classes:
+                owner = getattr(owner, class_name)
+            original = getattr(owner, name)
+            self._wrapped.append((owner, name, original))
+            setattr(owner, name, self._timed(original, stop))
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, original in reversed(self._wrapped):
+            setattr(owner, name, original)
+        self._wrapped.clear()
+
+    def _timed(self, function, stop):
+        def timed(*args, **keywords):
+            start = time.perf_counter()
+            try:
+                return function(*args, **keywords)
+            finally:
+                if self.changes:
+                    self.changes[-1][stop] = self.changes[-1].get(stop, 0.0) + time.perf_counter() - start
+        return timed
+
+    def change(self, move) -> float:
+        self.changes.append({})
+        start = time.perf_counter()
+        move()
+        self.changes[-1]["total"] = time.perf_counter() - start
+        return self.changes[-1]["total"]
+
+    def medians(self) -> dict:
+        stops = {stop for change in self.changes for stop in change}
+        out = {stop: float(np.median([c.get(stop, 0.0) for c in self.changes[1:]])) for stop in stops}
+        for outer, inner in NESTED.items():
+            if outer in out:
+                out[outer] -= sum(out.get(stop, 0.0) for stop in inner)
+        return out
+
+
+def import_model_clips(package) -> None:
+    """The tests' 8 HDM05 clips (tests/blender/model_clips.py), every captured frame keyed."""
+    spec = importlib.util.spec_from_file_location("model_clips", ROOT / "tests" / "blender" / "model_clips.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.import_clips(DATA)
+
+
+def sweep(package, label: str, repeats: int = 60) -> tuple[float, dict]:
+    """Median slider change (Live on) and its stops' medians, moving the first style slider."""
+    settings = bpy.context.scene.motion_tensor
+    slider = style_slider(settings)
+    values = iter(np.linspace(0.0, 1.0, repeats + 1))
+    watches = StopWatches(package)
+    with watches:
+        for _ in range(repeats + 1):  # the first change warms the caches (a new rig's relation)
+            watches.change(lambda: setattr(slider, "weight", next(values)))
+    stops = watches.medians()
+    total = stops.pop("total")
+    return total, stops
+
+
+def rig_directions(rig, bones, frames) -> np.ndarray:
+    out = []
+    for frame in frames:
+        bpy.context.scene.frame_set(frame)
+        out.append([np.array(rig.pose.bones[b].tail - rig.pose.bones[b].head) for b in bones])
+    out = np.array(out)
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def bench_sliders_on_real_rigs(package) -> bool:
+    """Issue 27: slider sweeps without a retarget target, with the metarig and a generated Rigify rig,
+    stop by stop; Retarget of the blend onto the generated rig beside evaluating the rig per frame."""
+    import addon_utils
+    names = package.operators.names
+    bpy.ops.wm.read_homefile(use_empty=True)
+    import_model_clips(package)
+    bpy.ops.motion_tensor.build_model()
+    scene = bpy.context.scene
+    settings = scene.motion_tensor
+    settings.live = True
+    style = [w for w in settings.weights if w.mode == "style"]
+    style[0].weight, style[1].weight = 0.5, 0.5
+    source = settings.target
+    n_frames = source.animation_data.action.frame_range[1] - source.animation_data.action.frame_range[0] + 1
+    addon_utils.enable("rigify", default_set=True)
+    bpy.ops.object.armature_human_metarig_add()
+    metarig = bpy.context.object
+    bpy.ops.pose.rigify_generate()
+    generated = next(o for o in bpy.data.objects if o.type == 'ARMATURE' and o.data.get("rig_id"))
+    results, met = {}, True
+    for label in SWEEP_TARGETS_S:
+        settings.retarget.target = None
+        if label != "no retarget target":
+            rig = metarig if label.startswith("metarig") else generated
+            ik = label.endswith("(IK)")
+            start = time.perf_counter()
+            bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, fix_feet=True, rigify_ik=ik)
+            seconds = time.perf_counter() - start
+            if rig == generated:
+                results[f"Retarget onto the generated rig{' (IK)' if ik else ''}"] = seconds
+        results[label] = sweep(package, label)
+        if label != "no retarget target":
+            assert rig.animation_data.action.get(names.LIVE_RETARGET_PROPERTY) == rig.name, label
+    alone = results["no retarget target"][0]
+    print(f"issue 27: slider sweeps on the tests' model ({int(n_frames)} frames at {scene.render.fps} fps), "
+          "median per change:")
+    for label, target in SWEEP_TARGETS_S.items():
+        total, stops = results[label]
+        verdict = "ok" if total <= target else "SLOW"
+        met &= total <= target
+        split = ", ".join(f"{stop} {1000 * t:.2f}" for stop, t in sorted(stops.items(), key=lambda x: -x[1])
+                          if t >= 5e-5)
+        print(f"  {label}: {1000 * total:.1f} ms (target <= {1000 * target:.0f} ms, {verdict}; "
+              f"x{total / alone:.2f} the sweep without a target) = {split}, other "
+              f"{1000 * (total - sum(stops.values())):.2f} ms")
+    # Retarget onto the generated rig, and the DEF bones it keys against evaluating them frame by frame
+    bpy.ops.motion_tensor.retarget(source=source.name, target=generated.name, fix_feet=True)
+    settings.live = False
+    start = time.perf_counter()
+    bpy.ops.motion_tensor.retarget(source=source.name, target=generated.name, fix_feet=True)
+    again = time.perf_counter() - start
+    first = results["Retarget onto the generated rig"]
+    action = generated.animation_data.action
+    frames = range(int(action.frame_range[0]), int(action.frame_range[1]) + 1)
+    start = time.perf_counter()
+    rig_directions(generated, ["DEF-thigh.L"], frames)
+    per_frame = time.perf_counter() - start
+    verdict = "ok" if first <= RIGIFY_RETARGET_TARGET_S else "SLOW"
+    met &= first <= RIGIFY_RETARGET_TARGET_S
+    print(f"Retarget of the {len(frames)}-frame blend onto the generated rig ({len(generated.data.bones)} bones): "
+          f"{first:.2f} s the first time (the rig's relation found), {again:.2f} s again, IK "
+          f"{results['Retarget onto the generated rig (IK)']:.2f} s (target <= {RIGIFY_RETARGET_TARGET_S:.1f} s, "
+          f"{verdict}); evaluating the rig once per frame {per_frame:.2f} s (x{per_frame / again:.1f})")
+    return met
+
+
 def main() -> int:
     demo = load_demo_module()
     package = demo.import_working_tree()
     package.register()
     try:
+        if "--sliders" in sys.argv:
+            return 0 if bench_sliders_on_real_rigs(package) else 1
         core_main = importlib.import_module(package.__name__ + ".motion_tensor.__main__")
         paths = core_main.demo_clip_paths(DATA)
         if not paths:
@@ -307,10 +489,11 @@ def main() -> int:
         sliders, estimates = zip(*[bench_slider(package, n) for n in (0, 120)])
         after_slider = bench_hosvd_after_slider()
         live_retarget = bench_live_retarget(package)
+        real_rigs = bench_sliders_on_real_rigs(package)
     finally:
         package.unregister()
     met = build <= BUILD_TARGET_S and max(sliders) <= SLIDER_TARGET_S and after_slider <= HOSVD_TARGET_S \
-        and live_retarget <= RETARGET_TARGET_S and max(estimates) <= min(ESTIMATE_TARGET_S, QUALITY_TARGET_S)
+        and live_retarget <= RETARGET_TARGET_S and real_rigs and max(estimates) <= min(ESTIMATE_TARGET_S, QUALITY_TARGET_S)
     return 0 if met else 1
 
 

@@ -83,10 +83,12 @@ class Control:
 
 @dataclass(frozen=True)
 class Limb:
-    """A leg or arm keyed in IK: its master (switches), first/middle/end joints and pole control."""
+    """A leg or arm keyed in IK: its master (switches), first/middle/end joints, their ORG bones and its
+    pole control."""
 
     master: str
     joints: tuple
+    bones: tuple
     pole: str
 
 
@@ -142,7 +144,8 @@ def _ik_limbs(obj, index: dict) -> list[tuple[Limb, list[str]]]:
         if len(chain) < 3 or not all(deform_name(b) in index for b in chain[:3]) \
                 or ik_name(chain[2]) not in pose or pole_name(chain[0]) not in pose:
             continue
-        limbs.append((Limb(master, tuple(index[deform_name(b)] for b in chain[:3]), pole_name(chain[0])), chain))
+        limbs.append((Limb(master, tuple(index[deform_name(b)] for b in chain[:3]), tuple(chain[:3]),
+                           pole_name(chain[0])), chain))
     return limbs
 
 

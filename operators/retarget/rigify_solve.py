@@ -31,17 +31,16 @@ from mathutils import Matrix
 
 from ...motion_tensor.rotations import matrix_to_quat, nearest_rotation, quat_to_matrix, swing_between
 from ..bridge.armature import bone_matrices
-from .rigify_names import IK_STRETCH
 
 #: Random poses (besides the rest) a relation must hold in to be the rig's.
 PROBES = 2
 _PROBE_ANGLE = 0.6  # radians: far beyond float32 noise, short of any flip of a track
-_PROBE_MOVE = 0.1  # of the rig's size, for located controls
+_PROBE_MOVE = 0.1  # of the rig's size, for the poles
 _PROBE_SEED = 27
 #: A relation is fixed when the probes change it by less than this share of how far they move the
-#: controls (a blend of two parents changes it by about the blend's share, 0.5 for Rigify's 0.5
-#: follow defaults); what is left (Blender's IK solver reaches its target to ~1e-4 of the rig) is
-#: what the keys miss, reported as the relation's residual.
+#: controls: a blend of two parents changes it by about the blend's share (0.5 for Rigify's 0.5
+#: follow defaults: 0.05-0.5 here); what is left (Blender's IK solver: ~1e-4) is reported as the
+#: relation's residual.
 RIGID_SHARE = 0.01
 _RIGID = RIGID_SHARE * min(_PROBE_ANGLE / 2, _PROBE_MOVE)
 #: A pole's share of the rest bend direction: only a straight limb, which has no bend plane, takes it.
@@ -128,8 +127,9 @@ def _posing(view_layer, obj, bones: list[str], switches):
         view_layer.update()
 
 
-def _probe_bases(controls, size: float) -> np.ndarray:
-    """``(PROBES, C, 4, 4)`` random bases: every control turned, located ones moved too."""
+def _probe_bases(plan, size: float) -> np.ndarray:
+    """``(PROBES, C, 4, 4)`` random bases: every control turned, the poles moved too."""
+    controls = plan.controls
     rng = np.random.default_rng(_PROBE_SEED)
     axes = rng.normal(size=(PROBES, len(controls), 3))
     angles = rng.uniform(_PROBE_ANGLE / 2, _PROBE_ANGLE, size=(PROBES, len(controls)))
@@ -137,11 +137,28 @@ def _probe_bases(controls, size: float) -> np.ndarray:
     quats = np.concatenate([np.cos(half), np.sin(half) * axes / np.linalg.norm(axes, axis=-1, keepdims=True)], -1)
     bases = np.tile(np.eye(4), (PROBES, len(controls), 1, 1))
     bases[..., :3, :3] = quat_to_matrix(quats)
-    located = np.array([c.located for c in controls])
-    moves = np.zeros((PROBES, len(controls), 3))
-    moves[:, located] = rng.uniform(-_PROBE_MOVE, _PROBE_MOVE, size=(PROBES, located.sum(), 3)) * size
-    bases[..., :3, 3] = moves
+    poles = [c.bone for c in controls].index
+    for limb in plan.limbs:
+        bases[:, poles(limb.pole), :3, 3] = rng.uniform(-_PROBE_MOVE, _PROBE_MOVE, size=(PROBES, 3)) * size
     return bases
+
+
+def _within_reach(obj, plan, probe: np.ndarray, matrices: np.ndarray, read: np.ndarray, moving: np.ndarray) -> None:
+    """Move each IK limb's end control in ``probe`` (evaluated as ``matrices``, ``read``) to three
+    quarters of its rest reach from where its first bone now is: the rest legs and arms are nearly
+    straight, so turning the body above them puts their ends out of reach, where the end's bone
+    no longer follows its control."""
+    index = {name: i for i, name in enumerate(obj.pose.bones.keys())}
+    names = [c.bone for c in plan.controls]
+    rest = {name: np.array(obj.data.bones[name].head_local) for limb in plan.limbs for name in limb.bones}
+    for limb in plan.limbs:
+        k = next(k for k, c in enumerate(plan.controls) if c.located and c.joint == limb.joints[2])
+        first, end = limb.bones[0], limb.bones[2]
+        wanted = matrices[index[first], :3, 3] + 0.75 * (rest[end] - rest[first])
+        bone, basis = matrices[index[names[k]]], read[index[names[k]]]
+        parent_turn = bone[:3, :3] @ basis[:3, :3].T
+        parent_head = bone[:3, 3] - parent_turn @ moving[k] @ basis[:3, 3]
+        probe[k, :3, 3] = (parent_turn @ moving[k]).T @ (wanted - parent_head)
 
 
 def _spread(transforms: np.ndarray, size: float) -> np.ndarray:
@@ -191,15 +208,16 @@ def _find(view_layer, obj, plan, rest_heads: np.ndarray) -> Relation:
     controls = plan.controls
     names = [c.bone for c in controls]
     size = float(np.ptp(rest_heads, axis=0).max()) or 1.0
-    bases = np.concatenate([np.tile(np.eye(4), (1, len(controls), 1, 1)), _probe_bases(controls, size)])
-    # The IK chains stretch while probed: the probes may put an end beyond its limb's reach.
-    switches = [switch for switch in plan.switches if switch[1] != IK_STRETCH]
-    with _posing(view_layer, obj, names, switches) as evaluate:
-        evaluated = [evaluate(b) for b in bases]
+    bases = np.concatenate([np.tile(np.eye(4), (1, len(controls), 1, 1)), _probe_bases(plan, size)])
+    moving = _moving_frames(obj, names)
+    with _posing(view_layer, obj, names, plan.switches) as evaluate:
+        evaluated = [evaluate(bases[0])]
+        for probe in bases[1:]:
+            _within_reach(obj, plan, probe, *evaluate(probe), moving)
+            evaluated.append(evaluate(probe))
     matrices = np.stack([m for m, _ in evaluated])  # (P, B, 4, 4)
     read_bases = np.stack([b for _, b in evaluated])
     mine = [index[n] for n in names]
-    moving = _moving_frames(obj, names)
     frames = matrices[:, mine].copy()  # each control's parent frame: the pose without its basis
     frames[..., :3, :3] = matrices[:, mine][..., :3, :3] @ np.swapaxes(read_bases[:, mine][..., :3, :3], -1, -2)
     frames[..., :3, 3] -= _moved(frames[..., :3, :3] @ moving, read_bases[:, mine][..., :3, 3])
@@ -231,7 +249,8 @@ def _find(view_layer, obj, plan, rest_heads: np.ndarray) -> Relation:
     loose = [c.follower for c, s in zip(controls, checked) if c.follower and s > _RIGID]
     if loose:
         raise ValueError(f"the generated rig's bones {', '.join(loose)} do not follow their controls the same "
-                         "way in every pose")
+                         f"way in every pose (they stray by {checked[[c.follower in loose for c in controls]].max():.2g} "
+                         "of the probes' size)")
     residual = float(max(worst.max(initial=0.0), checked[follows].max(initial=0.0)))
     rest_turns = bone[0, :, :3, :3]
     rest_turns[~follows] = world[0, ~follows, :3, :3]

@@ -140,3 +140,11 @@ def test_live_sliders_follow_a_generated_rig(scene, registered, generated_blend)
         arms = degrees_between(rig_limbs, source_limbs)[:, 4:]
         assert np.median(arms) <= 5.0 and np.percentile(arms, 95) <= 12.0
     assert np.percentile(degrees_between(before, after), 90) > 2.0  # the slider moved them
+    # with Rigify IK the next slider change keys the IK controls, the rig's FK pose left from before
+    settings.retarget.rigify_ik = True
+    style[0].weight, style[1].weight = 0.5, 0.5
+    assert np.all(curve_values(live, 'pose.bones["thigh_parent.L"]["IK_FK"]') == 0.0)
+    assert 'pose.bones["foot_ik.L"].location' in keyed_paths(live)
+    arms = degrees_between(bone_directions(rig, DEF_LIMBS, frames),
+                           bone_directions(settings.target, [s for s, _ in LIMBS], frames))[:, 4:]
+    assert np.median(arms) <= 5.0 and np.percentile(arms, 95) <= 12.0
