@@ -33,12 +33,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
+from common import data_dir  # this checkout's core on the path
+
 #: E_total below this is a full-rank model's rounding (the tests bound it near 1e-7 deg for the demo).
 EXACT_DEGREES = 1e-6
 
@@ -46,10 +46,8 @@ EXACT_DEGREES = 1e-6
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--data", default=os.environ.get("MOTION_TENSOR_DATA",
-                                                         str(REPO_ROOT.parent / "shared" / "mocap")))
+    parser.add_argument("--data", default=str(data_dir()))
     args = parser.parse_args()
-    sys.path.insert(0, str(REPO_ROOT))
     if (Path(args.data) / "hdm05" / "cut_amc").is_dir():
         accuracy(Path(args.data) / "hdm05" / "cut_amc")
     else:

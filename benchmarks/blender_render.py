@@ -19,7 +19,6 @@ Run: ``.venv/bin/python benchmarks/blender_render.py``
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import math
 import os
 import sys
@@ -31,18 +30,11 @@ from pathlib import Path
 os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
 
 import bpy  # noqa: E402
+from common import REPO_ROOT, load_demo_module  # noqa: E402  (this checkout's core on the path)
 
-ROOT = Path(__file__).resolve().parents[1]
 TARGET_RATIO = 1.3
 SIZE = (960, 540)
 RUNS = 3
-
-
-def load_demo_module():
-    spec = importlib.util.spec_from_file_location("motion_tensor_demo_script", ROOT / "scripts" / "demo.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def comparison_scene(package, folder: Path) -> None:
@@ -56,7 +48,7 @@ def comparison_scene(package, folder: Path) -> None:
 
 def operator_render(package, path: str) -> float:
     """The operator's path at 960x540: what render_comparison runs for a .mp4, timed whole."""
-    compare = importlib.import_module(package.__name__ + ".operators.compare")
+    compare = importlib.import_module(package.__name__ + ".operators.work.compare")
     render = importlib.import_module(package.__name__ + ".operators.render")
     start = time.perf_counter()
     figures, captions = compare.compared_figures(bpy.context.scene)
@@ -99,7 +91,7 @@ def bare_render(package, path: str) -> float:
 
 
 def main() -> int:
-    sys.path.insert(0, str(ROOT / "scripts"))
+    sys.path.insert(0, str(REPO_ROOT / "scripts"))
     demo = load_demo_module()
     package = demo.import_working_tree()
     package.register()
@@ -125,6 +117,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    status = main()
-    sys.stdout.flush()
-    os._exit(status)  # Blender can hang at interpreter exit (tests/blender/conftest.py)
+    load_demo_module().exit_after(main)  # Blender can hang at interpreter exit (tests/blender/conftest.py)

@@ -48,21 +48,18 @@ import os
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 # Extensions and preferences must not touch the real user's folders.
 os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from common import REPO_ROOT, data_dir, load_demo_module  # noqa: E402  (this checkout's core on the path)
 
 from motion_tensor import hosvd, load_model  # noqa: E402  (the public core, from the repository root)
 from motion_tensor.stopwatch import run_times  # noqa: E402
 
-DATA = Path(os.environ.get("MOTION_TENSOR_DATA", ROOT.parent / "shared" / "mocap"))
+DATA = data_dir()
 SLIDER_TARGET_S = 0.030
 BUILD_TARGET_S = 10.0
 HOSVD_TARGET_S = 0.015
@@ -97,13 +94,6 @@ STOPS = [
     ("operators.retarget.transfer", "key_retarget", "keying the target"),
 ]
 NESTED = {"synthesis": ("timing blend",)}
-
-
-def load_demo_module():
-    spec = importlib.util.spec_from_file_location("motion_tensor_demo_script", ROOT / "scripts" / "demo.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def median_time(function, repeats: int) -> tuple[float, float, float]:
@@ -377,7 +367,7 @@ class StopWatches:
 
 def import_model_clips(package) -> None:
     """The tests' 8 HDM05 clips (tests/blender/model_clips.py), every captured frame keyed."""
-    spec = importlib.util.spec_from_file_location("model_clips", ROOT / "tests" / "blender" / "model_clips.py")
+    spec = importlib.util.spec_from_file_location("model_clips", REPO_ROOT / "tests" / "blender" / "model_clips.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     module.import_clips(DATA)
@@ -498,12 +488,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    status = 1
-    try:
-        status = main()
-    except BaseException:
-        import traceback
-        traceback.print_exc()
-    finally:
-        sys.stdout.flush()
-        os._exit(status)  # Blender hangs at exit while classes are registered
+    load_demo_module().exit_after(main)  # Blender hangs at exit while classes are registered

@@ -46,23 +46,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from common import data_dir, median_seconds  # noqa: E402  (this checkout's core on the path)
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT))
-
+from motion_tensor.__main__ import complete_takes  # noqa: E402
 from motion_tensor.formats import load_many  # noqa: E402
 from motion_tensor.physics.contacts import fix_foot_skate  # noqa: E402
 from motion_tensor.preprocess import resample  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
 from motion_tensor.quality import _flexion_signs, _hinge_axes, motion_quality  # noqa: E402
-from motion_tensor.stopwatch import run_times  # noqa: E402
 from motion_tensor.tensor import build_tensor  # noqa: E402
 from motion_tensor.tensor.model import MotionModel  # noqa: E402
 from motion_tensor.tensor.timing import retime  # noqa: E402
@@ -82,22 +79,6 @@ REPETITIONS = 3
 #: and played at their blended timing (Blender's Blend Timing default).
 RUNS = {"grab/deposit": (("auto", False),),
         "hop/jog": (("one", False), ("auto", False), ("one", True), ("auto", True))}
-
-
-def data_dir() -> Path:
-    return Path(os.environ.get("MOTION_TENSOR_DATA", REPO_ROOT.parent / "shared" / "mocap"))
-
-
-def clip_paths(data: Path, styles) -> list[Path]:
-    """Per style, the first takes of every actor with :data:`REPETITIONS` takes of each."""
-    folder = data / "hdm05" / "cut_amc"
-    takes: dict[str, dict[str, list[Path]]] = {}
-    for style in styles:
-        for path in sorted((folder / style).glob(f"HDM_*_{style}_*.amc")):
-            takes.setdefault(path.name.split("_")[1], {}).setdefault(style, []).append(path)
-    actors = [a for a, found in sorted(takes.items())
-              if all(len(found.get(s, [])) >= REPETITIONS for s in styles)]
-    return [p for s in styles for a in actors for p in takes[a][s][:REPETITIONS]]
 
 
 def model_outputs(model: MotionModel, timing: bool = False) -> list[tuple[str, object]]:
@@ -166,7 +147,7 @@ def _value(value, scale=1.0, digits=2) -> str:
 
 def report_model(name: str, styles, data: Path, references: str = "auto",
                  timing: bool = False) -> tuple[int, int, object]:
-    clips = load_many(clip_paths(data, styles))
+    clips = load_many(complete_takes(data, styles, REPETITIONS))
     model = MotionModel(build_tensor(clips, fill="impute", references=references))
     name = f"{name}, references={references!r}" + (", timing=True" if timing else "")
     speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
@@ -214,7 +195,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args(argv)
     data = data_dir()
-    if not clip_paths(data, MODELS["grab/deposit"]):
+    if not complete_takes(data, MODELS["grab/deposit"], REPETITIONS):
         print(f"no HDM05 clips under {data}: nothing to measure")
         return 1
     model = None
@@ -235,10 +216,7 @@ def main(argv=None) -> int:
         "peer: MotionModel.synthesize": lambda: model.synthesize(
             {"style": dict.fromkeys(tensor.labels["style"], 0.5)}),
     }
-    results = {}
-    for name, function in timed.items():
-        wall, cpu = run_times(function, args.repeats)
-        results[name] = (statistics.median(wall), statistics.median(cpu), min(wall))
+    results = {name: median_seconds(function, args.repeats) for name, function in timed.items()}
     fix_ms = 1e3 * results[next(iter(timed))][0]
     print(f"{'timed (median of ' + str(args.repeats) + ')':<60} {'wall ms':>8} {'cpu ms':>8} "
           f"{'best ms':>8} {'x fix':>6}")

@@ -35,32 +35,23 @@ default ../shared/mocap).
 from __future__ import annotations
 
 import itertools
-import os
-import sys
-from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT))
+import numpy as np
+from common import data_dir  # this checkout's core on the path
 
-import numpy as np  # noqa: E402
-
-from motion_tensor import load_many  # noqa: E402
-from motion_tensor.physics import motion_features  # noqa: E402
-from motion_tensor.physics.facing import facing_direction, heading_angle  # noqa: E402
-from motion_tensor.physics.features import feature_group_size, feature_preset_for  # noqa: E402
-from motion_tensor.preprocess import normalize_root  # noqa: E402
-from motion_tensor.tensor.metrics import e_mot  # noqa: E402
-from motion_tensor.warping import dtw_path, multiscale_dtw_path, warp_to_reference  # noqa: E402
-from motion_tensor.warping.align import _blocks  # noqa: E402
+from motion_tensor import load_many
+from motion_tensor.physics import motion_features
+from motion_tensor.physics.facing import facing_direction, heading_angle
+from motion_tensor.physics.features import feature_group_size, feature_preset_for
+from motion_tensor.preprocess import normalize_root
+from motion_tensor.tensor.metrics import e_mot
+from motion_tensor.warping import dtw_path, multiscale_dtw_path, warp_to_reference
+from motion_tensor.warping.align import _blocks
 
 SETTINGS = [("world full unit", "world", "full", True), ("facing full unit", "facing", "full", True),
             ("facing full raw", "facing", "full", False), ("facing auto raw", "facing", "auto", False),
             ("facing auto unit", "facing", "auto", True)]
 SPREAD_CLASSES = ("jogLeftCircle4StepsRstart", "grabHighR", "hopBothLegs1hops")
-
-
-def data_dir() -> Path:
-    return Path(os.environ.get("MOTION_TENSOR_DATA", REPO_ROOT.parent / "shared" / "mocap"))
 
 
 def matched_frames(path: np.ndarray, n_reference: int) -> np.ndarray:

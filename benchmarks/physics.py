@@ -27,23 +27,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
-from pathlib import Path
 
 # One BLAS thread before numpy loads: the machine's cores are shared, and a second
 # thread would show as wall time saved at twice the CPU time.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from common import REPO_ROOT, data_dir, median_seconds  # noqa: E402  (this checkout's core on the path)
 from scipy.sparse import csr_array  # noqa: E402
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT))
-
-import motion_tensor as mt  # noqa: E402  (the repository root is put on the path first)
+import motion_tensor as mt  # noqa: E402
 from motion_tensor.physics import FEATURE_PRESETS  # noqa: E402
-from motion_tensor.stopwatch import run_times  # noqa: E402
 
 TARGET_MS = 30.0
 N_FRAMES = 3000
@@ -51,18 +46,8 @@ ALL_FEATURES = ["com_vel", "L:body"] + list(FEATURE_PRESETS["full"])
 PEER = "peer: per-frame loop + np.gradient (COM acc, momenta)"
 
 
-def median_seconds(function, repeats: int) -> tuple[float, float, float]:
-    """Median wall-clock, median process CPU and fastest wall-clock seconds of ``function()``.
-
-    On a shared machine the wall clock includes waiting for a core; the CPU time
-    and the fastest run are closer to what the call costs when it has one."""
-    wall, cpu = run_times(function, repeats)   # after a warm-up call (segment maps, imports)
-    return statistics.median(wall), statistics.median(cpu), min(wall)
-
-
 def benchmark_clip() -> mt.Motion:
-    data = Path(os.environ.get("MOTION_TENSOR_DATA", REPO_ROOT.parent / "shared" / "mocap"))
-    clip = data / "hdm05/cut_amc/jogLeftCircle4StepsRstart/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc"
+    clip = data_dir() / "hdm05/cut_amc/jogLeftCircle4StepsRstart/HDM_bd_jogLeftCircle4StepsRstart_001_120.amc"
     if clip.is_file():
         motion = mt.load(clip)
     else:

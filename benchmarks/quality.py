@@ -57,7 +57,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
@@ -65,8 +64,8 @@ from itertools import combinations
 from pathlib import Path
 
 import numpy as np
+from common import data_dir  # this checkout's core on the path
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
 MODELS = (("grabHighR", "depositFloorR"), ("hopBothLegs1hops", "throwBasketball"),
           ("hopBothLegs1hops", "jogLeftCircle4StepsRstart"))
 #: Before (all clips warped onto one reference) and after (the default: styles of different
@@ -151,10 +150,8 @@ def cell_jerks(tensor, clips) -> tuple[float, float, float]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--data", default=os.environ.get("MOTION_TENSOR_DATA",
-                                                         str(REPO_ROOT.parent / "shared" / "mocap")))
+    parser.add_argument("--data", default=str(data_dir()))
     args = parser.parse_args()
-    sys.path.insert(0, str(REPO_ROOT))
     from motion_tensor import MotionModel, build_tensor, load_many, motion_quality
     from motion_tensor.__main__ import model_clips, quality_motions, quality_table
 

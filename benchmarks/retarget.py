@@ -28,20 +28,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import sys
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-
-REPO_ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO_ROOT))
+from common import data_dir, median_seconds  # noqa: E402  (this checkout's core on the path)
 
 from motion_tensor.formats import load  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
-from motion_tensor.stopwatch import run_times  # noqa: E402
 from motion_tensor.physics.contacts import find_floor  # noqa: E402
 from motion_tensor.quality import motion_quality, toe_contacts  # noqa: E402
 from motion_tensor.retarget import bone_map, floor_on_target, leg_length, retarget  # noqa: E402
@@ -113,7 +109,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args(argv)
-    data = Path(os.environ.get("MOTION_TENSOR_DATA", REPO_ROOT.parent / "shared" / "mocap"))
+    data = data_dir()
     if not (data / RIGS["HDM05"]).is_file():
         print(f"no clips under {data}: set MOTION_TENSOR_DATA")
         return 1
@@ -151,9 +147,8 @@ def main(argv=None) -> int:
     }
     print(f"{'timed (median of ' + str(args.repeats) + ')':<62} {'wall ms':>8} {'cpu ms':>8}")
     for name, function in timed.items():
-        wall, cpu = run_times(function, args.repeats)
-        print(f"{name:<62} {1e3 * statistics.median(wall):8.2f} "
-              f"{1e3 * statistics.median(cpu):8.2f}")
+        wall, cpu, _ = median_seconds(function, args.repeats)
+        print(f"{name:<62} {1e3 * wall:8.2f} {1e3 * cpu:8.2f}")
     return 0
 
 

@@ -142,17 +142,22 @@ Running on the procedural clip set of motion_tensor.synthetic instead: SYNTHETIC
 
 
 def demo_clip_paths(data: Path) -> list[Path]:
-    """The demo's HDM05 clips under ``data``: per style, the first takes of every actor who has
-    :data:`DEMO_REPETITIONS` takes of each style; ``[]`` when no actor has."""
+    """The demo's HDM05 clips under ``data``: :data:`DEMO_REPETITIONS` takes of each of
+    :data:`DEMO_STYLES` (:func:`complete_takes`); ``[]`` when no actor has them."""
+    return complete_takes(data, DEMO_STYLES, DEMO_REPETITIONS)
+
+
+def complete_takes(data: Path, styles, repetitions: int) -> list[Path]:
+    """HDM05 clips under ``data``: per style, the first ``repetitions`` takes of every actor who
+    has that many takes of each style; ``[]`` when no actor has."""
     folder = Path(data) / "hdm05" / "cut_amc"
     takes: dict[str, dict[str, list[Path]]] = {}
-    for style in DEMO_STYLES:
+    for style in styles:
         for path in sorted((folder / style).glob(f"HDM_*_{style}_*.amc")):
             takes.setdefault(path.name.split("_")[1], {}).setdefault(style, []).append(path)
-    complete = [actor for actor, styles in sorted(takes.items())
-                if all(len(styles.get(s, [])) >= DEMO_REPETITIONS for s in DEMO_STYLES)]
-    return [path for style in DEMO_STYLES for actor in complete
-            for path in takes[actor][style][:DEMO_REPETITIONS]]
+    complete = [actor for actor, found in sorted(takes.items())
+                if all(len(found.get(s, [])) >= repetitions for s in styles)]
+    return [path for style in styles for actor in complete for path in takes[actor][style][:repetitions]]
 
 
 def demo_motions(data: Path) -> tuple[list[Motion], bool]:

@@ -132,7 +132,8 @@ def main(argv=None) -> int:
     return 0
 
 
-if __name__ == "__main__":
+def exit_after(main) -> None:
+    """Run ``main()`` and leave with its status (1 if it raised, with the traceback printed)."""
     status = 1
     try:
         status = main()
@@ -145,3 +146,7 @@ if __name__ == "__main__":
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
+
+
+if __name__ == "__main__":
+    exit_after(main)

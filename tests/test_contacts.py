@@ -99,32 +99,28 @@ def test_sunk_feet_are_lifted_onto_the_floor_smoothly():
     assert quality.p99_pop <= motion_quality(motion).p99_pop + 0.5
 
 
+def with_left_hip(motion: Motion, forwards, sideways) -> Motion:
+    """``motion`` with its left hip turned ``forwards`` about x and ``sideways`` about z
+    (degrees, functions of the time in seconds), the leg's foot swinging near the floor."""
+    t = np.arange(motion.n_frames) / FPS
+    rotations = motion.rotations.copy()
+    rotations[:, find_landmarks(motion.skeleton).joints()["left_hip"]] = euler_to_quat(
+        np.column_stack(np.broadcast_arrays(forwards(t), 0.0, sideways(t))), "xyz", degrees=True)
+    return motion.copy(rotations=rotations)
+
+
 def test_a_foot_that_travels_is_not_held_whatever_the_given_contacts_say():
     # The left leg swings forwards and back near the floor: 0.4 m of travel each way.
-    motion = standing(120)
-    joints = find_landmarks(motion.skeleton).joints()
-    t = np.arange(120) / FPS
-    rotations = motion.rotations.copy()
-    rotations[:, joints["left_hip"]] = euler_to_quat(
-        np.column_stack([-10.0 - 25.0 * np.sin(np.pi * t), np.zeros(120), np.zeros(120)]), "xyz",
-        degrees=True)
-    swinging = motion.copy(rotations=rotations)
+    swinging = with_left_hip(standing(120), lambda t: -10.0 - 25.0 * np.sin(np.pi * t), lambda t: 0.0)
     held = fix_foot_skate(swinging, np.ones((120, 2), dtype=bool))
-    left_ankle = joints["left_ankle"]
+    left_ankle = find_landmarks(swinging.skeleton).joints()["left_ankle"]
     travel = np.ptp(swinging.positions()[:, left_ankle, 2])
     assert np.ptp(held.positions()[:, left_ankle, 2]) > 0.5 * travel
 
 
 def test_feet_sliding_apart_are_held_by_ik_on_the_legs_only():
-    sliding = standing(120)
-    joints = find_landmarks(sliding.skeleton).joints()
-    t = np.arange(120) / FPS
     # The left leg swings sideways: its foot slides in an arc while the right one stands.
-    rotations = sliding.rotations.copy()
-    rotations[:, joints["left_hip"]] = euler_to_quat(
-        np.column_stack([np.full(120, -10.0), np.zeros(120), 5.0 * np.sin(np.pi * t)]), "xyz",
-        degrees=True)
-    motion = sliding.copy(rotations=rotations)
+    motion = with_left_hip(standing(120), lambda t: -10.0, lambda t: 5.0 * np.sin(np.pi * t))
     contacts = foot_contacts(motion)
     assert contacts.all()
     fixed = fix_foot_skate(motion)
