@@ -164,21 +164,24 @@ def test_blended_contacts_weigh_the_cells():
 
 # --------------------------------------------------------------- the demo model (real data)
 
-@pytest.fixture(scope="module")
-def grab_model(mocap_dir):
-    """The shared grabHighR/depositFloorR model of issue 22 (every actor with 3 takes of both)."""
+def _shared_model(mocap_dir, styles):
+    """Clips and model of issue 22's shared models: every actor with 3 takes of both styles."""
+    from motion_tensor.__main__ import complete_takes
     from motion_tensor.formats import load_many
     from motion_tensor.tensor import build_tensor
     from motion_tensor.tensor.model import MotionModel
-    folder = mocap_dir / "hdm05" / "cut_amc"
-    takes = {}
-    for style in ("grabHighR", "depositFloorR"):
-        for path in sorted((folder / style).glob(f"HDM_*_{style}_*.amc")):
-            takes.setdefault(path.name.split("_")[1], {}).setdefault(style, []).append(path)
-    paths = [p for actor, styles in sorted(takes.items()) if len(styles) == 2
-             and min(len(v) for v in styles.values()) >= 3 for v in styles.values() for p in v[:3]]
-    clips = load_many(paths)
+    clips = load_many(complete_takes(mocap_dir, styles, 3))
     return clips, MotionModel(build_tensor(clips, fill="impute"))
+
+
+@pytest.fixture(scope="module")
+def grab_model(mocap_dir):
+    return _shared_model(mocap_dir, ("grabHighR", "depositFloorR"))
+
+
+@pytest.fixture(scope="module")
+def hop_model(mocap_dir):
+    return _shared_model(mocap_dir, ("hopBothLegs1hops", "jogLeftCircle4StepsRstart"))
 
 
 def test_model_blends_stand_by_independent_measures_after_the_fix(grab_model):
@@ -216,3 +219,19 @@ def _knees_off_hinge(motion: Motion) -> float:
     along = np.einsum("fkc,kc->fk", q[..., 1:], np.stack([axes[k] for k in knees]))
     return float(np.degrees(2.0 * np.arccos(np.sqrt(np.clip(q[..., 0] ** 2 + along ** 2,
                                                               0.0, 1.0)))).max())
+
+
+@pytest.mark.parametrize("timing", [False, True], ids=["as stored", "blended timing"])
+def test_fix_adds_no_pop_to_hop_jog_actor_blends(hop_model, timing):
+    # A blend's foot hovering through its contact is pulled down to the floor; released, it
+    # went back to its own path within 5 frames and its knee unwound 13 deg of correction
+    # with it: +4.1 deg/frame of p99 pop on actor mm/tr, over +2 on five of ten blends.
+    _, model = hop_model
+    actors = model.tensor.labels["actor"]
+    blends = [model.synthesize({"actor": {a: 0.5, b: 0.5}}, timing=timing)
+              for i, a in enumerate(actors) for b in actors[i + 1:]]
+    fixed = [fix_foot_skate(m) for m in blends]
+    added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(blends, fixed)]
+    assert max(added) <= 2.0
+    # ... with the floor kept.
+    assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01

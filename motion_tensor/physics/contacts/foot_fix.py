@@ -19,8 +19,11 @@ __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANC
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
-#: ... or longer where a foot would catch up with its own path faster than this (m/s).
-CATCH_UP_SPEED = 0.5
+#: ... or longer where a foot would catch up with its own path faster than this (m/s): a
+#: released foot pulled down to the floor (a blend's hovering foot) unwinds its knee's
+#: correction over that long, which at 0.5 m/s popped the knee by 4 deg/frame above the
+#: unfixed motion's on hop/jog actor blends (issue 22 §1).
+CATCH_UP_SPEED = 0.2
 #: Where a leg cannot reach its held foot, the body sinks by at most this share of the leg's
 #: length; beyond it the foot is released.
 MAX_DROP = 0.1
