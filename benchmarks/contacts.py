@@ -31,7 +31,11 @@ timing 55 -> 53 of 82: every blend and style but actor mm/tr (pop +2.1) passes;
 the failures are truncated reconstructions, whose frame ranks 20/12/6 now cut a
 61-frame tensor (rank 20 of 22 frames was nearly lossless), most failing toe
 speed against the pooled clips' median (0.229 m/s) that the hop's own clips
-exceed (median 0.25 m/s).
+exceed (median 0.25 m/s).  Since the fix releases a held foot at most 0.2 m/s back towards its
+path and low-passes the knees' correction off their contacts: grab/deposit 86 of 104, hop/jog
+as stored 29 -> 79, at their timing 56 -> 63 of 82; every blend, style and the default weights
+add at most 2 deg/frame of p99 pop (actor mm/tr 8.1 -> 12.2 before, 8.8 now); what fails is
+reconstructions (toe speed, some pop) and the jog alone on one reference (toe speed).
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

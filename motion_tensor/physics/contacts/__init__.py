@@ -49,10 +49,10 @@ Examples
 
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, MIN_SLOPE_SPAN, RELEASE_HEIGHT, RELEASE_SPEED,
                      Floor, blended_contacts, cell_contacts, find_floor, foot_contacts, foot_skate)
-from .foot_fix import (BLEND_SECONDS, CATCH_UP_SPEED, CLEARANCE, KNEE_BEND, MAX_DROP, MIN_SWING, SOFT_REACH,
-                       fix_foot_skate)
+from .foot_fix import (BLEND_SECONDS, CATCH_UP_SPEED, CLEARANCE, KNEE_BEND, KNEE_SMOOTHING, MAX_DROP,
+                       MIN_SWING, SOFT_REACH, fix_foot_skate)
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT",
            "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
-           "MIN_SLOPE_SPAN", "KNEE_BEND", "Floor", "find_floor", "foot_contacts", "foot_skate",
-           "fix_foot_skate", "cell_contacts", "blended_contacts"]
+           "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "Floor", "find_floor", "foot_contacts",
+           "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts"]

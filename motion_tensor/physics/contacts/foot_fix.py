@@ -5,7 +5,7 @@ hinge; the package notes give the whole of it."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import maximum_filter1d, uniform_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d, uniform_filter1d
 
 from ...errors import MotionTensorError
 from ...rotations import axis_angle_quat, quat_apply, quat_conjugate, quat_multiply, swing_between
@@ -15,7 +15,7 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
                      _with_ancestors)
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
-           "fix_foot_skate"]
+           "KNEE_SMOOTHING", "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -35,6 +35,11 @@ CLEARANCE = CONTACT_HEIGHT
 #: Beyond this share of its length (or its own extension, if more) a leg reaches a held
 #: foot ever more softly (see ``_soft_reach``).
 SOFT_REACH = 0.9
+
+#: Off its contacts a knee's correction is low-passed over this long (s, the Gaussian's sigma):
+#: there a foot's goal turns fast (the body settling, a foot released while it takes off) and
+#: the two-bone solution follows it frame by frame, popping the knee on top of its own motion.
+KNEE_SMOOTHING = 1.0 / 30.0
 
 #: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
 KNEE_BEND = np.radians(10.0)
@@ -180,6 +185,18 @@ def _knee_turn(u, v, goal, axis, flexion_now, flexion_sign):
     return np.where(valid.any(axis=0), turn, -flexion_now)
 
 
+def _low_passed_turn(turn, planted, flexion_now, flexion_sign, fps):
+    """The knee turns of :func:`_knee_turn` low-passed over :data:`KNEE_SMOOTHING` where the
+    foot is free, going over to the exact turns within a frame of its contacts (smoothed
+    there, a held foot would slide: the swing that follows points the leg at its goal, but
+    the hip-to-ankle distance is off by what the turn changed in a frame or two); never past
+    straight."""
+    smooth = gaussian_filter1d(turn, KNEE_SMOOTHING * fps, mode="nearest")
+    smooth = np.where(flexion_sign * (flexion_now + smooth) >= 0.0, smooth, -flexion_now)
+    free = 1.0 - uniform_filter1d(planted.astype(float), 3, mode="nearest")
+    return free * smooth + (1.0 - free) * turn
+
+
 def _soft_reach(goal: np.ndarray, own: np.ndarray, reach: np.ndarray) -> np.ndarray:
     """Hip-to-ankle vectors ``goal`` shortened where they would stretch the leg past its own
     extension ``|own|`` and near its length ``reach``: the extension beyond ``max(|own|,
@@ -320,6 +337,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
             sign = 1.0
         angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
                            flexion_now, sign)
+        angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
         bend = axis_angle_quat(axis, angle)
         leg = quat_apply(bend, shank[side]) + thigh[side]
         turns.append((swing_between(leg, goals[side] - hips[side]), bend))
