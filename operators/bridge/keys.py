@@ -180,8 +180,11 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
         channels, slot = action_channels(action, create=True)
         # Same curves with another key count (a timing blend's duration moving with a slider): keep
         # the curves and resize their keys, rather than remake every curve and group.
+        # Blender files a new curve of an existing group with that group's curves, so the curves may
+        # stand in another order than the layout's (a rig's switch keyed on a bone also turned).
         fcurves = layout_curves(channels, layout)
-        in_place = [(fc.data_path, fc.array_index) for fc in fcurves] == [(p, i) for p, i, _ in layout]
+        by_channel = {(fc.data_path, fc.array_index): fc for fc in fcurves}
+        in_place = len(by_channel) == len(fcurves) == len(layout) and all((p, i) in by_channel for p, i, _ in layout)
         if not in_place:
             channels.fcurves.clear()
             for group in list(channels.groups):
@@ -191,8 +194,8 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
             if whole and not in_place:
                 _new_linear_fcurve(channels, path, index, group, keys)
             else:  # convert_to_keyframes makes whole frames only: fractional keys go in as they are
-                fcurve = fcurves[done - 1] if in_place else _new_linear_fcurve(channels, path, index, group,
-                                                                               keys[:0])
+                fcurve = by_channel[path, index] if in_place else _new_linear_fcurve(channels, path, index, group,
+                                                                                     keys[:0])
                 rewrite_keys(fcurve, keys)
                 if not whole:  # handles for keys added at any time (a slider's whole frames skip it)
                     fcurve.update()

@@ -296,15 +296,16 @@ def _poles(relation_: Relation, world: np.ndarray, positions: np.ndarray) -> np.
     return out
 
 
-def _sweep(relation_: Relation, world, positions, poles, shift):
-    """Every control's world matrix (C, F, 4, 4), basis rotation (C, F, 3, 3) and location (C, F, 3),
-    the root control moved by ``shift`` (F, 3)."""
+def _sweep(relation_: Relation, world, positions, poles):
+    """Every control's world matrix (C, F, 4, 4), basis rotation (C, F, 3, 3) and location (C, F, 3)
+    with the root control where its parent puts it, and the axes (C, F, 3, 3) each location moves along."""
     plan = relation_.plan
     controls = plan.controls
     n_frames = len(positions)
     matrices = np.empty((len(controls), n_frames, 4, 4))
     matrices[..., 3, :] = [0.0, 0.0, 0.0, 1.0]
     turns = np.empty((len(controls), n_frames, 3, 3))
+    axes = np.empty((len(controls), n_frames, 3, 3))
     locations = np.zeros((len(controls), n_frames, 3))
     pole_of = {limb.pole: k for k, limb in enumerate(plan.limbs)}
     for c in relation_.order:
@@ -324,12 +325,20 @@ def _sweep(relation_: Relation, world, positions, poles, shift):
             now = parent_turn @ relation_.follower_directions[c]
             wanted = world[:, control.joint] @ relation_.rest_turns[c][:, 1]
             turn = quat_to_matrix(swing_between(now, wanted)) @ parent_turn
-        if control.bone == plan.root:
-            head = parent_head + shift
         matrices[c, :, :3, :3], matrices[c, :, :3, 3] = turn, head
         turns[c] = parent_turn.transpose(0, 2, 1) @ turn
-        locations[c] = np.einsum("fji,fj->fi", parent_turn @ relation_.moving_frames[c], head - parent_head)
-    return matrices, turns, locations
+        axes[c] = parent_turn @ relation_.moving_frames[c]
+        locations[c] = np.einsum("fji,fj->fi", axes[c], head - parent_head)
+    return matrices, turns, locations, axes
+
+
+def _below(relation_: Relation, top: int) -> np.ndarray:
+    """Whether each control hangs, through its anchors, from control ``top``."""
+    below = np.zeros(len(relation_.anchors), dtype=bool)
+    for c in relation_.order:  # anchors first
+        anchor = relation_.anchors[c]
+        below[c] = anchor >= 0 and (anchor == top or below[anchor])
+    return below
 
 
 def solve(relation_: Relation, motion) -> Keys:
@@ -338,17 +347,18 @@ def solve(relation_: Relation, motion) -> Keys:
     world = quat_to_matrix(motion.world_rotations())
     positions = motion.positions()
     poles = _poles(relation_, world, positions)
-    no_shift = np.zeros((motion.n_frames, 3))
-    matrices, _, _ = _sweep(relation_, world, positions, poles, no_shift)
-    # the root joint's head where its control's bone puts it, then the root control moved by the miss
-    rooted = next(c for c, control in enumerate(plan.controls) if control.joint == 0 and control.follower) \
-        if any(c.joint == 0 and c.follower for c in plan.controls) else None
-    if rooted is None:
-        miss = no_shift
-    else:
+    matrices, turns, locations, axes = _sweep(relation_, world, positions, poles)
+    # The root control moves by what the root joint's head misses where its control's bone puts it;
+    # what hangs from it moves along, so a control placed in the armature below it moves back.
+    controls = plan.controls
+    rooted = next((c for c, control in enumerate(controls) if control.joint == 0 and control.follower), None)
+    if rooted is not None:
         head = matrices[rooted, :, :3, 3] + matrices[rooted, :, :3, :3] @ relation_.follower_heads[rooted]
         miss = positions[:, 0] - head
-    _, turns, locations = _sweep(relation_, world, positions, poles, miss)
-    rotations = {c.bone: matrix_to_quat(turns[k]) for k, c in enumerate(plan.controls)}
+        top = [c.bone for c in controls].index(plan.root)
+        placed = _below(relation_, top) & np.array([c.located for c in controls])
+        locations[top] += np.einsum("fji,fj->fi", axes[top], miss)
+        locations[placed] -= np.einsum("cfji,fj->cfi", axes[placed], miss)
+    rotations = dict(zip((c.bone for c in plan.controls), matrix_to_quat(turns)))
     located = {c.bone: locations[k] for k, c in enumerate(plan.controls) if c.located}
     return Keys(plan, rotations, located, relation_.residual)
