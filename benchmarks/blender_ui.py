@@ -71,6 +71,10 @@ RETARGET_FRAMES = 64
 SWEEP_TARGETS_S = {"no retarget target": 0.008, "metarig, Fix Feet on": 0.015,
                    "generated Rigify rig (FK)": 0.050, "generated Rigify rig (IK)": 0.050}
 RIGIFY_RETARGET_TARGET_S = 1.0
+#: What issue 27 measured before (same model, bpy 4.5): a generated rig did not follow the sliders.
+ISSUE_27_BEFORE = {"no retarget target": "11.4 ms", "metarig, Fix Feet on": "35 ms",
+                   "generated Rigify rig (FK)": "no live keys", "generated Rigify rig (IK)": "no IK keys",
+                   "Retarget": "12.4 s"}
 #: The slider path's stops: (module below the package, attribute, stop).  Nested ones (the timing
 #: blend inside the synthesis) are subtracted from their caller in the report.
 STOPS = [
@@ -439,8 +443,8 @@ def bench_sliders_on_real_rigs(package) -> bool:
         met &= total <= target
         split = ", ".join(f"{stop} {1000 * t:.2f}" for stop, t in sorted(stops.items(), key=lambda x: -x[1])
                           if t >= 5e-5)
-        print(f"  {label}: {1000 * total:.1f} ms (target <= {1000 * target:.0f} ms, {verdict}; "
-              f"x{total / alone:.2f} the sweep without a target) = {split}, other "
+        print(f"  {label}: {1000 * total:.1f} ms (target <= {1000 * target:.0f} ms, {verdict}; issue 27 measured "
+              f"{ISSUE_27_BEFORE[label]}; x{total / alone:.2f} the sweep without a target) = {split}, other "
               f"{1000 * (total - sum(stops.values())):.2f} ms")
     # Retarget onto the generated rig, and the DEF bones it keys against evaluating them frame by frame
     bpy.ops.motion_tensor.retarget(source=source.name, target=generated.name, fix_feet=True)
@@ -459,7 +463,8 @@ def bench_sliders_on_real_rigs(package) -> bool:
     print(f"Retarget of the {len(frames)}-frame blend onto the generated rig ({len(generated.data.bones)} bones): "
           f"{first:.2f} s the first time (the rig's relation found), {again:.2f} s again, IK "
           f"{results['Retarget onto the generated rig (IK)']:.2f} s (target <= {RIGIFY_RETARGET_TARGET_S:.1f} s, "
-          f"{verdict}); evaluating the rig once per frame {per_frame:.2f} s (x{per_frame / again:.1f})")
+          f"{verdict}; issue 27 measured {ISSUE_27_BEFORE['Retarget']}); evaluating the rig once per frame "
+          f"{per_frame:.2f} s (x{per_frame / again:.1f})")
     return met
 
 
