@@ -8,7 +8,7 @@ from test_retarget import humanoid
 
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.physics.contacts import (
-    CONTACT_HEIGHT, RELEASE_HEIGHT, blended_contacts, cell_contacts, fix_foot_skate, foot_contacts,
+    CONTACT_HEIGHT, RELEASE_HEIGHT, blended_contacts, fix_foot_skate, foot_contacts,
     foot_skate,
 )
 from motion_tensor.physics.landmarks import find_landmarks
