@@ -279,3 +279,18 @@ def test_a_fast_turn_that_does_not_come_back_is_motion_not_a_glitch(hdm05):
     assert [(g.joint, g.start, g.stop) for g in find_glitches(clip)] == [("lhand", 94, 97)]
     repaired = repair_glitches(clip)
     assert _continuous_steps(repaired)[103, hand] == pytest.approx(steps[103], abs=1e-6)   # left as captured
+
+
+def test_the_repair_makes_no_joint_or_end_site_of_rotateArms_016_step_faster_than_the_capture(hdm05):
+    # The repair of its rhumerus flip turned the right fingers, which the capture never turns, by
+    # 14.3° in one frame and the forearm by 11.8° where the capture turned it 8.4°. Bound per step:
+    # twice the 99th percentile more than 10 frames from the glitches, or the capture's own step there.
+    clip = hdm05["HDM_tr_rotateArmsBothBackward1Reps_016_120"]
+    glitches = find_glitches(clip)
+    assert glitches
+    repaired = repair_glitches(clip)
+    _, near = _outside_glitch_bound(clip, glitches)
+    for steps_of in (_continuous_steps, _point_steps):
+        raw, after = steps_of(clip), steps_of(repaired)
+        bound = np.maximum(2 * np.percentile(raw[~near], 99, axis=0), raw)
+        assert np.all(after <= bound + 1e-9), np.argwhere(after > bound + 1e-9)

@@ -8,7 +8,7 @@ from ..joint_dofs import dof_interpolate, dof_violation, hinge_angle, subtree
 from ..rotations import (axis_angle_quat, make_continuous, quat_conjugate, quat_multiply,
                          quat_slerp, swing_twist, twist_angle)
 from ..skeleton import Motion, Skeleton
-from .detect import (FLIP_SIZE, MAX_SPREAD, Glitch, _Span, _angle, _continuous, _entry_offset, _exit_offset,
+from .detect import (FLIP_SIZE, MAX_SPREAD, Glitch, _Span, _angle, _runs, _continuous, _entry_offset, _exit_offset,
                      _spans, _steps, bone_axes, step_limit)
 
 __all__ = ["repair_glitches", "repair_report"]
@@ -59,7 +59,8 @@ def _corrected_track(track: np.ndarray, span: _Span) -> np.ndarray:
 
 def _bridged(track: np.ndarray, eligible: np.ndarray, movable: np.ndarray, bound: float, interpolate
              ) -> np.ndarray:
-    """``track (F, 4)`` with each step over ``bound`` degrees at an ``eligible`` step ``(F - 1,)``
+    """``track (F, 4)`` with each step over ``bound`` degrees (a number, or one per step ``(F - 1,)``)
+    at an ``eligible`` step ``(F - 1,)``
     replaced by an interpolation across it (``interpolate(a, b, t)``), over the ``movable``
     frames ``(F,)`` only.
 
@@ -68,6 +69,7 @@ def _bridged(track: np.ndarray, eligible: np.ndarray, movable: np.ndarray, bound
     outside it are all within the bound; a fast step that no such bridge takes out is left.
     """
     track = track.copy()
+    bound = np.broadcast_to(bound, (len(track) - 1,))
     failed: set[int] = set()
     while True:
         steps = _angle(track[1:], track[:-1])
@@ -76,10 +78,12 @@ def _bridged(track: np.ndarray, eligible: np.ndarray, movable: np.ndarray, bound
             return track
         lo, hi = fast[0], fast[0] + 1
         while hi - lo <= MAX_BRIDGE:
-            edges = ([steps[lo - 1]] if lo > 0 else []) + ([steps[hi]] if hi < len(steps) else [])
-            if max(edges, default=0.0) <= bound and float(_angle(track[lo], track[hi])) / (hi - lo) <= bound:
-                bridge = interpolate(track[lo], track[hi], (np.arange(lo, hi + 1) - lo) / (hi - lo))
-                if float(_angle(bridge[1:], bridge[:-1]).max()) <= bound:
+            edges_ok = (lo == 0 or steps[lo - 1] <= bound[lo - 1]) and (hi == len(steps) or steps[hi] <= bound[hi])
+            # Each step takes its share of the way in proportion to its bound (uniform for one bound).
+            reach = np.concatenate([[0.0], np.cumsum(bound[lo:hi])])
+            if edges_ok and float(_angle(track[lo], track[hi])) <= reach[-1]:
+                bridge = interpolate(track[lo], track[hi], reach / reach[-1])
+                if np.all(_angle(bridge[1:], bridge[:-1]) <= bound[lo:hi]):
                     track[lo:hi + 1] = bridge
                     break
             wider = [lo - 1 if lo > 0 and movable[lo] else lo, hi + 1 if hi < len(track) - 1 and movable[hi] else hi]
@@ -310,6 +314,65 @@ class _Repair:
                 q = trial
         return make_continuous(q, axis=0)
 
+    def settle(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
+        """``q`` with no joint of a repaired limb stepping, within :data:`TRANSITION_REACH` frames of a
+        glitch, faster than both twice its 99th-percentile step away from the glitches and the
+        captured clip's step at that frame (issue 21 §2): what the repair itself made fast.
+
+        The candidates a repair chooses between are judged where the glitch goes in and out, so a
+        child may still turn fast inside it (HDM_mm_throwBasketball_010's forearm by 25° per frame
+        at 185 where the capture turned it 6°; the fingers of HDM_tr_rotateArmsBothBackward1Reps_016,
+        which the capture never turned, by 14°).  Those steps are bridged in the joint's DOF space
+        (:func:`dof_interpolate`), a bridge kept only when no more of the limb's points step over
+        their own such bound than before.
+        """
+        original = _continuous(self.motion)
+        near = np.zeros(len(q), bool)
+        for span in spans:
+            near[max(span.start - TRANSITION_REACH, 0):span.stop + TRANSITION_REACH] = True
+        away = ~(near[1:] & near[:-1])
+        if not spans or not away.any():
+            return q
+        raw_steps = _steps(original)
+        bounds = np.maximum(np.maximum(2.0 * np.percentile(raw_steps[away], 99, axis=0), raw_steps), CHANGE)
+        raw_points = self._point_steps(self.motion.rotations)
+        point_bounds = np.maximum(2.0 * np.percentile(raw_points[away], 99, axis=0), raw_points) + 1e-9
+
+        def excess(rotations):   # (steps of the limb's points over their bound, of its joints over theirs)
+            return (int((self._point_steps(rotations) > point_bounds).sum()),
+                    int((_steps(rotations)[:, joints] > bounds[:, joints] + 1e-9).sum()))
+        q = q.copy()
+        joints = sorted({j for span in spans for j in subtree(self.skeleton, span.joint)})
+        score = excess(q)
+        for joint in joints:   # parents before children: a joint's steps do not depend on its children
+            # The captured rotation back: where the glitch runs to the clip's end there is nothing to
+            # bridge to, and a twist of the fingers about their own bone moves no point.
+            captured = q.copy()
+            captured[near, joint] = original[near, joint]
+            trial_score = excess(captured)
+            if trial_score[0] <= score[0] and trial_score[1] < score[1]:
+                q, score = captured, trial_score
+            bridged = _bridged(q[:, joint], ~away, near, bounds[:, joint],
+                               lambda a, b, t, joint=joint: dof_interpolate(self.skeleton, joint, a, b, t))
+            if np.array_equal(bridged, q[:, joint]):
+                continue
+            alone = q.copy()
+            alone[near, joint] = bridged[near]   # dof_interpolate projects even its ends onto the DOFs
+            # The joints below bridged over the same frames keep the limb's end where it was at both ends.
+            limb = alone.copy()
+            for first, count in _runs(_angle(bridged, q[:, joint]) > CHANGE):
+                lo, hi = max(first - 1, 0), min(first + count, len(q) - 1)
+                t = (np.arange(lo, hi + 1) - lo) / max(hi - lo, 1)
+                for below in subtree(self.skeleton, joint)[1:]:
+                    limb[lo + 1:hi, below] = dof_interpolate(self.skeleton, below, q[lo, below], q[hi, below],
+                                                             t)[1:-1]
+            for trial in (alone, limb):
+                trial_score = excess(trial)
+                if trial_score[0] <= score[0] and trial_score[1] < score[1]:
+                    q, score = trial, trial_score
+                    break
+        return make_continuous(q, axis=0)
+
 def repair_glitches(motion: Motion) -> Motion:
     """The clip with its capture glitches taken out (see the module docstring).
 
@@ -351,7 +414,7 @@ def repair_glitches(motion: Motion) -> Motion:
         q = trial
         repaired.append(span.record(skeleton))
         done.append(span)
-    q = repair.smooth_transitions(q, done)
+    q = repair.settle(repair.smooth_transitions(q, done), done)
     left = [s.record(skeleton) for s in repair.spans(q)]
     return motion.copy(rotations=q, metadata={
         **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],
