@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .physics.contacts import Floor
-from .physics.landmarks import END_SITE_SUFFIX, BodyPoint, end_site_ref, find_landmarks
+from .physics.landmarks import BODY_SIDES, END_SITE_SUFFIX, BodyPoint, end_site_ref, find_landmarks
 from .rotations import quat_angle, quat_apply
 from .skeleton import Motion, Skeleton
 
@@ -50,8 +50,6 @@ NEAR_FLOOR = 0.03
 CONTACT_HEIGHT = 0.05
 #: A foot in contact moving faster than this horizontally (m/s) skates.
 SKATE_SPEED = 0.5
-
-_SIDES = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -220,7 +218,7 @@ def _toe_points(skel: Skeleton, landmarks) -> list[list[BodyPoint]]:
     joints below it (the toes of rigs that have them) and their end sites."""
     found = landmarks.points
     feet = []
-    for side in _SIDES:
+    for side in BODY_SIDES:
         point = found.get(f"{side}_toe")
         if point is None:
             continue
@@ -315,7 +313,7 @@ def toe_contacts(motion: Motion, floor: "float | Floor" = 0.0, *, scale: float =
     if not toes or motion.n_frames < 2:
         return contacts
     positions = motion.positions(end_sites=sites)
-    sides = [s for s, side in enumerate(_SIDES) if f"{side}_toe" in found]
+    sides = [s for s, side in enumerate(BODY_SIDES) if f"{side}_toe" in found]
     for side, points in zip(sides, toes):
         tracks = np.einsum("pk,fkc->pfc", _weights(skel, points, sites), positions)
         heights = floor.heights(tracks, up)
@@ -363,7 +361,7 @@ def _flexion_signs(skel: Skeleton, axes: dict[int, np.ndarray]) -> dict[int, flo
         return {}
     forward /= np.linalg.norm(forward)
     signs = {}
-    for side in _SIDES:
+    for side in BODY_SIDES:
         for hinge, distal, direction in (("knee", "ankle", -1.0), ("elbow", "wrist", 1.0)):
             joint, end = landmarks.get(f"{side}_{hinge}"), landmarks.get(f"{side}_{distal}")
             if joint is None or end is None or joint not in axes:

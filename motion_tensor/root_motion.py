@@ -34,12 +34,12 @@ axis; vertical components are never changed).
 Examples
 --------
 >>> import numpy as np
->>> from motion_tensor.skeleton import Motion, Skeleton
->>> skel = Skeleton(["Hips", "LeftUpLeg", "RightUpLeg"], [-1, 0, 0],
-...                 [[0, 1, 0], [0.1, 0, 0], [-0.1, 0, 0]])
+>>> from motion_tensor.skeleton import Motion
+>>> from motion_tensor.synthetic import hdm05_like_skeleton
+>>> skel = hdm05_like_skeleton()                              # y up, facing +z
 >>> frames = np.arange(61)
 >>> walk = Motion(skel, 30, np.stack([0 * frames, 1 + 0 * frames, 0.05 * frames], 1),
-...               np.tile([1.0, 0, 0, 0], (61, 3, 1)))
+...               np.tile([1.0, 0, 0, 0], (61, skel.n_joints, 1)))
 >>> split = root_motion(walk, "OBJECT")
 >>> np.round(split.object_translation[-1], 9) + 0.0          # the object walked the 3 m
 array([0., 0., 3.])

@@ -9,7 +9,7 @@ foot skate and removes it.
 """
 
 from .anthropometry import DE_LEVA_1996, BodyPoint, Segment, SegmentMap, segment_map
-from .landmarks import LANDMARK_NAMES, Landmarks, find_landmarks
+from .landmarks import BODY_SIDES, LANDMARK_NAMES, Landmarks, find_landmarks
 from .contacts import (Floor, blended_contacts, cell_contacts, find_floor, fix_foot_skate, foot_contacts,
                        foot_skate)
 from .features import (
@@ -20,7 +20,7 @@ from .features import (
 
 __all__ = [
     "DE_LEVA_1996", "BodyPoint", "Segment", "SegmentMap", "segment_map",
-    "LANDMARK_NAMES", "Landmarks", "find_landmarks",
+    "BODY_SIDES", "LANDMARK_NAMES", "Landmarks", "find_landmarks",
     "DEFAULT_BODY_MASS", "DEFAULT_WINDOW", "FEATURE_PRESETS", "STANDARD_GRAVITY", "CenterOfMass",
     "center_of_mass", "com_acceleration", "com_velocity", "feature_labels", "flight_phases",
     "foot_heights", "motion_features", "segment_angular_momenta", "smooth_derivative",

@@ -44,17 +44,18 @@ import numpy as np
 from ..errors import MotionTensorError
 from ..skeleton import Motion, Skeleton
 
-__all__ = ["BodyPoint", "Landmarks", "LANDMARK_NAMES", "END_SITE_SUFFIX", "find_landmarks",
+__all__ = ["BodyPoint", "Landmarks", "LANDMARK_NAMES", "BODY_SIDES", "END_SITE_SUFFIX", "find_landmarks",
            "side_and_part", "combine", "end_site_ref"]
 
 #: What a reference to a joint's end site appends to the joint's name.
 END_SITE_SUFFIX = ".end"
 
-_SIDES = ("left", "right")
+#: The sides a two-sided landmark's name begins with (``left_knee``, ``right_toe``).
+BODY_SIDES = ("left", "right")
 
 #: Every landmark :func:`find_landmarks` looks for.
 LANDMARK_NAMES = ("neck", "head_top") + tuple(
-    f"{side}_{landmark}" for side in _SIDES
+    f"{side}_{landmark}" for side in BODY_SIDES
     for landmark in ("hip", "knee", "ankle", "toe", "shoulder", "elbow", "wrist", "hand_end"))
 
 _ASF_LANDMARKS = {
@@ -233,7 +234,7 @@ def _by_names(tree: _Tree) -> dict[str, str]:
     skel = tree.skeleton
     parts = [side_and_part(n) for n in skel.names]
     found: dict[str, str] = {}
-    for side in _SIDES:
+    for side in BODY_SIDES:
         for limb, chain in _LIMB_CHAIN.items():
             previous = None
             for landmark in chain:
@@ -315,7 +316,7 @@ def _by_topology(tree: _Tree, up: int, named: Mapping[str, str]) -> dict[str, st
         legs, arms = sorted(limbs, key=lambda p: depth[p[0]])
         for limb, pair in (("leg", legs), ("arm", arms)):
             sides = _assign_sides(tree, pair[1], pair[2], legs, up)
-            for side, first in zip(_SIDES, sides):
+            for side, first in zip(BODY_SIDES, sides):
                 for landmark, ref in zip(_LIMB_CHAIN[limb], _chain_landmarks(tree, first, limb)):
                     found[f"{side}_{landmark}"] = ref
     # Shoulders found by name say where the arms branch off better than the shape does.
@@ -405,7 +406,7 @@ def _detect(tree: _Tree, up: int, notes: list[str]):
         landmarks[name], sources[name] = BodyPoint.parse(ref), "name"
     # Tips (head top, toes, hand ends) are often end sites, not named joints: they are
     # completed below, so only the articulations call for the topology fallback.
-    wanted = ["neck"] + [f"{s}_{l}" for s in _SIDES for chain in _LIMB_CHAIN.values()
+    wanted = ["neck"] + [f"{s}_{l}" for s in BODY_SIDES for chain in _LIMB_CHAIN.values()
                          for l in chain if l not in _TIP_LANDMARKS]
     if any(w not in landmarks for w in wanted):
         guessed = _by_topology(tree, up, named)
@@ -462,7 +463,7 @@ def _complete_tips(tree: _Tree, landmarks, sources, head_joint, notes) -> None:
             how = "extrapolated"
             notes.append("head_top extrapolated along the neck (no end site or head-top joint)")
         landmarks["head_top"], sources["head_top"] = point, how
-    for side in _SIDES:
+    for side in BODY_SIDES:
         for last, before in (("toe", "ankle"), ("hand_end", "wrist")):
             key, base = f"{side}_{last}", landmarks.get(f"{side}_{before}")
             if key in landmarks or base is None:

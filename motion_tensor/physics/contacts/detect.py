@@ -15,7 +15,7 @@ from ...errors import MotionTensorError
 from ...rotations import quat_apply
 from ...skeleton import Motion, Skeleton
 from ..anthropometry import segment_map
-from ..landmarks import find_landmarks
+from ..landmarks import BODY_SIDES, find_landmarks
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT", "MIN_SLOPE_SPAN",
            "Floor", "find_floor", "foot_contacts", "foot_skate", "cell_contacts", "blended_contacts"]
@@ -34,8 +34,6 @@ MIN_CONTACT = 0.05
 #: A floor is tilted along a horizontal direction only where the feet rest at places this far
 #: apart along it (m); a capture floor's tilt is a few cm per metre.
 MIN_SLOPE_SPAN = 1.0
-
-_SIDES = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -146,14 +144,14 @@ def _foot_rig(motion: Motion) -> _FootRig:
     smap = segment_map(reference)
     found = find_landmarks(reference)
     joints = found.joints()
-    missing = [f"{s}_{l}" for s in _SIDES for l in ("hip", "knee", "ankle")
+    missing = [f"{s}_{l}" for s in BODY_SIDES for l in ("hip", "knee", "ankle")
                if f"{s}_{l}" not in joints]
     if missing:
         raise MotionTensorError(f"motion {motion.name!r}: cannot find the legs (missing "
                                 f"{', '.join(missing)})")
     points = [p for side in smap.foot_points for p in side]
     weights, end_sites = smap.point_weights(points), smap.end_site_joints()
-    legs = np.array([[joints[f"{s}_{l}"] for l in ("hip", "knee", "ankle")] for s in _SIDES])
+    legs = np.array([[joints[f"{s}_{l}"] for l in ("hip", "knee", "ankle")] for s in BODY_SIDES])
     used = np.flatnonzero(np.any(weights != 0.0, axis=0))
     used_sites = [end_sites[c - skel.n_joints] for c in used if c >= skel.n_joints]
     kept = _with_ancestors(skel, [*legs.ravel(), *used[used < skel.n_joints], *used_sites])
