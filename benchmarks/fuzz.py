@@ -23,7 +23,7 @@ Usage::
 
 (COUNT default 10 000) prints the counts per format, mutation and outcome,
 then the totals: variants, refusals, lenient loads, crashes; it exits
-non-zero when anything crashed.  ``tests/test_fuzz.py`` runs the same
+non-zero when anything crashed.  ``tests/scenarios/test_fuzz.py`` runs the same
 harness with fewer variants in CI.
 """
 

@@ -149,6 +149,23 @@ def test_core_files_hold_one_job_each():
     assert long == []
 
 
+#: Test folders that are not a core package: the Blender layer's suite and cross-cutting scenarios.
+TEST_FOLDERS_BEYOND_THE_CORE = {"blender", "scenarios"}
+
+
+def test_tests_mirror_the_core_packages():
+    """A test of a core package lives in the folder named after it (issue 25 §3): tests/physics holds
+    the physics tests; top-level test files test top-level core modules."""
+    tests = ROOT / "tests"
+    folders = {path.name for path in tests.iterdir() if path.is_dir() and path.name != "__pycache__"}
+    packages = {path.parent.relative_to(CORE).parts[0] for path in CORE.glob("*/__init__.py")}
+    assert folders - TEST_FOLDERS_BEYOND_THE_CORE <= packages, folders - packages
+    flat = [path.name for path in tests.glob("test_*.py") if path.stem[len("test_"):] in packages]
+    assert flat == [], f"{flat}: move them into the package's folder"
+    names = [path.name for path in tests.rglob("test_*.py") if "blender" not in path.parts]
+    assert len(names) == len(set(names)), "test file names must stay unique (pytest's rootdir imports)"
+
+
 # --- the Blender layer: io_anim_bvh's rule -----------------------------------------------------------
 
 #: What a module holding operators (or the scene state's callbacks) imports at its top: Blender, and the

@@ -10,7 +10,7 @@ from motion_tensor.errors import MotionTensorError
 from motion_tensor.physics.landmarks import find_landmarks
 from motion_tensor.rotations import quat_apply
 
-from test_retarget import rigify_metarig
+from rigs import rigify_metarig
 
 EPS = np.finfo(float).eps
 

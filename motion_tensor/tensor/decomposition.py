@@ -537,7 +537,7 @@ def impute_missing(array: np.ndarray, observed: np.ndarray, ranks: Sequence[int 
         missing take is one pattern scaled by its take's loading, fitted to
         all recorded cells.  At full rank in every mode the model would fit
         any fill exactly and nothing would be learnt.
-        ``tests/test_tensor_real.py`` checks that this default beats the
+        ``tests/tensor/test_tensor_real.py`` checks that this default beats the
         per-mode-mean start on HDM05 grabHighR + depositFloorR with every
         cell hidden in turn.
     n_iter_max : int

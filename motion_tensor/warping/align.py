@@ -65,7 +65,7 @@ def _check_path(path, n_motion: int, n_reference: int, name: str) -> np.ndarray:
 #: removes more of it but also of the warp itself, which a short clip's fast movements need:
 #: at 0.05 s the warped cells of grab + deposit keep 3.5x the jerk of their clips, at 0.1 s 2.0x,
 #: at 0.15 s 1.6x; a known warp of a hop (speed changes of period 0.27 s) is recovered within
-#: 0.34, 0.87 and 1.47 deg of the clip (benchmarks/quality.py, tests/test_align.py).
+#: 0.34, 0.87 and 1.47 deg of the clip (benchmarks/quality.py, tests/warping/test_align.py).
 TIME_MAP_SMOOTHING = 0.1
 
 #: The slowest a warped motion runs, as a share of its mean rate along the reference: a path

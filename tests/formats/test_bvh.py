@@ -326,7 +326,7 @@ def test_cmu_asf_unit_bvh_is_detected_and_scale_overrides(mocap_dir, tmp_path):
     assert np.abs(as_inches.skeleton.offsets - motion.skeleton.offsets * 0.45).max() \
         <= rounding_bound(motion.skeleton.offsets, 1e-8 * 0.0254)
     result = subprocess.run([sys.executable, "-m", "motion_tensor", "info", "--data", str(folder)],
-                            cwd=Path(__file__).resolve().parent.parent, capture_output=True,
+                            cwd=Path(__file__).resolve().parents[2], capture_output=True,
                             text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     row = next(line for line in result.stdout.splitlines() if line.startswith("02_01.bvh")).split()

@@ -16,7 +16,7 @@ from motion_tensor.ratings import (
     SHEET_COLUMNS, SheetRow, key_path, read_rating_sheet, write_rating_sheet,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SIZES = {"frame": 60, "dof": 119, "actor": 3, "style": 2, "repetition": 2}
 SETTINGS = [{"frame": 12, "dof": 16}, {"frame": 32, "dof": 60}, {"actor": 2}]
 CLIPS = ["walk", "jump", "grab", "kick"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_retarget import humanoid
+from rigs import humanoid
 
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.physics.contacts import (

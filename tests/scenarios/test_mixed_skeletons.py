@@ -10,7 +10,7 @@ from motion_tensor.errors import MotionTensorError
 from motion_tensor.preprocess import resample
 from motion_tensor.skeleton import Motion, Skeleton
 from motion_tensor.tensor import MotionModel, build_tensor, load_model
-from test_retarget import assert_directions_kept
+from rigs import assert_directions_kept
 
 ASF_WALKS = ("02_01", "02_02")
 ICLONE_WALKS = ("007_01", "007_02")
