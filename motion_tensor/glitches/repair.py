@@ -373,6 +373,88 @@ class _Repair:
                     break
         return make_continuous(q, axis=0)
 
+    def point_bounds(self, spans: list[_Span]) -> np.ndarray:
+        """Per joint origin and end site (the columns of :meth:`_point_steps`), twice the 99th
+        percentile of its steps (metres) in the captured clip (issue 21 §2).
+
+        The steps that touch a frame of a glitch above the point are left out: they are the glitch,
+        not the clip's motion (HDM_dg_squat1Reps_026's femur flips put 4x the clip's p99 into its
+        toes'), and a bound they set would let the glitch pass itself.  Frames near a glitch stay
+        in: they are captured motion (the throw the glitch happens in), and a bound without them
+        is one the capture itself breaks there.
+        """
+        skeleton = self.skeleton
+        ends = sorted(skeleton.end_sites)
+        steps = self._point_steps(self.motion.rotations)
+        glitched = np.zeros(steps.shape, bool)
+        for span in spans:
+            below = subtree(skeleton, span.joint)
+            columns = below[1:] + [skeleton.n_joints + k for k, j in enumerate(ends) if j in below]
+            glitched[max(span.start - 1, 0):span.stop, columns] = True
+        return 2.0 * np.array([np.percentile(steps[~glitched[:, c], c], 99) if (~glitched[:, c]).any() else
+                               np.inf for c in range(steps.shape[1])])
+
+    def settle_points(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
+        """``q`` with no joint origin or end site of a repaired limb stepping more than its
+        :meth:`point_bounds` within :data:`TRANSITION_REACH` frames of a glitch.
+
+        A flip's entry is often a fast swing as well as the twist the repair takes out
+        (HDM_mm_throwBasketball_010's upper arm swings 33° in the frame after its flip, and the
+        elbow steps 6.4 cm where the clip's p99 is 3.1): the rotation of the joint that places the
+        point (its parent, nearest first, up to the glitch joint) is bridged across the step
+        (:func:`_bridged`, in the joint's DOF space, its bound the largest step that leaves the
+        point within its own), the joints below keeping their local rotations; a bridge is kept only
+        when fewer of the limb's points step over their bounds and no joint turns over the limit.
+        """
+        bounds = self.point_bounds(spans) + 1e-9
+        skeleton = self.skeleton
+        n_joints, ends = skeleton.n_joints, sorted(skeleton.end_sites)
+        near = np.zeros(len(q), bool)
+        for span in spans:
+            near[max(span.start - TRANSITION_REACH, 0):span.stop + TRANSITION_REACH] = True
+        limb = sorted({j for span in spans for j in subtree(skeleton, span.joint)})
+        glitch_joints = {span.joint for span in spans}
+
+        def over(rotations):
+            return (self._point_steps(rotations) > bounds) & (near[1:] & near[:-1])[:, None]
+
+        def movers(column):
+            """The limb joints whose rotations place a point, nearest first, up to a glitch joint."""
+            joint = ends[column - n_joints] if column >= n_joints else int(skeleton.parents[column])
+            chain = []
+            while joint >= 0 and joint in limb:
+                chain.append(joint)
+                if joint in glitch_joints:
+                    break
+                joint = int(skeleton.parents[joint])
+            return chain
+        fast = over(q)
+        tried: set[tuple[int, int]] = set()
+        while True:
+            todo = [(int(f), int(c)) for f, c in zip(*np.nonzero(fast)) if (int(f), int(c)) not in tried]
+            if not todo:
+                return make_continuous(q, axis=0)
+            frame, column = todo[0]
+            tried.add((frame, column))
+            for joint in movers(column):
+                steps = _angle(q[1:, joint], q[:-1, joint])
+                eligible = np.zeros(len(steps), bool)
+                eligible[frame] = True
+                # The joint's step scaled down to what keeps the point within its bound.
+                move = self._point_steps(q)[frame, column]
+                bound = np.full(len(steps), max(float(steps[frame]) * bounds[column] / move, CHANGE))
+                bridged = _bridged(q[:, joint], eligible, near, bound,
+                                   lambda a, b, t, joint=joint: dof_interpolate(skeleton, joint, a, b, t))
+                if np.array_equal(bridged, q[:, joint]):
+                    continue
+                trial = q.copy()
+                trial[near, joint] = bridged[near]
+                trial_fast = over(trial)
+                if trial_fast.sum() < fast.sum() and _steps(trial)[:, limb].max() <= self.limit:
+                    q, fast = trial, trial_fast
+                    break
+
+
 def repair_glitches(motion: Motion) -> Motion:
     """The clip with its capture glitches taken out (see the module docstring).
 
@@ -414,7 +496,7 @@ def repair_glitches(motion: Motion) -> Motion:
         q = trial
         repaired.append(span.record(skeleton))
         done.append(span)
-    q = repair.settle(repair.smooth_transitions(q, done), done)
+    q = repair.settle_points(repair.settle(repair.smooth_transitions(q, done), done), done)
     left = [s.record(skeleton) for s in repair.spans(q)]
     return motion.copy(rotations=q, metadata={
         **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],

@@ -96,6 +96,7 @@ def test_the_shared_hdm05_glitches_are_found_and_clean_clips_give_none(hdm05):
 
 
 def test_repair_leaves_no_glitch_and_keeps_every_other_frame(hdm05):
+    repaired_count = 0
     for name, clip in hdm05.items():
         glitches = find_glitches(clip)
         if not glitches:
@@ -109,10 +110,39 @@ def test_repair_leaves_no_glitch_and_keeps_every_other_frame(hdm05):
         for g in glitches + [type(glitches[0])(**d) for d in repaired.metadata["glitches_repaired"]]:
             near[max(g.start - 10, 0):g.stop + 10] = True
         assert np.abs(after - before)[~near].max(initial=0.0) <= 1e-6, name
-        # no point steps more than twice the clip's 99th percentile (or than it already did)
-        bound = 2 * np.percentile(_point_steps(clip), 99, axis=0)
-        assert np.all(_point_steps(repaired) <= np.maximum(bound, _point_steps(clip).max(axis=0)) + 1e-9), name
+        # no joint or end site steps more than twice the clip's 99th-percentile step (§2)
+        bound = _clip_point_bound(clip, glitches)
+        fast = np.argwhere(_point_steps(repaired) > bound + 1e-9)
+        assert not len(fast), (name, fast)
         assert _steps(repaired).max() <= 180.0
+        repaired_count += 1
+    assert repaired_count == 23
+
+
+def _clip_point_bound(clip, glitches):
+    """Per joint origin and end site, twice the 99th percentile of its steps in the captured clip,
+    the steps into, inside and out of a glitch above it left out (they are the glitch, not the
+    clip's motion: dg's squat take 26's femur flips put 4x the clip's p99 into its toes)."""
+    from motion_tensor.joint_dofs import subtree
+    skeleton = clip.skeleton
+    ends = sorted(skeleton.end_sites)
+    steps = _point_steps(clip)
+    glitched = np.zeros(steps.shape, bool)
+    for g in glitches:
+        below = subtree(skeleton, skeleton.index(g.joint))
+        columns = below[1:] + [skeleton.n_joints + k for k, j in enumerate(ends) if j in below]
+        glitched[max(g.start - 1, 0):g.stop, columns] = True
+    return 2 * np.array([np.percentile(steps[~glitched[:, c], c], 99) for c in range(steps.shape[1])])
+
+
+def test_the_elbow_of_mm_throwBasketball_010_steps_no_more_than_the_clip_does(hdm05):
+    # the swing at its rhumerus flip's entry put the elbow 6.4 cm on in one frame (bound 6.2 cm, the
+    # clip's steps 3.1 cm around it): the repair spreads the swing over the frames next to it
+    clip = hdm05["HDM_mm_throwBasketball_010_120"]
+    glitches = find_glitches(clip)
+    elbow = clip.skeleton.index("rradius")
+    assert _point_steps(clip)[185, elbow] > _clip_point_bound(clip, glitches)[elbow]
+    assert _point_steps(repair_glitches(clip))[180:192, elbow].max() <= _clip_point_bound(clip, glitches)[elbow]
 
 
 def test_the_rfemur_flip_of_bk_depositFloorR_007_is_repaired_with_the_knee_bent_forwards(hdm05):
