@@ -8,7 +8,9 @@ Targets:
   truncation-free N-mode SVD) at least 8x faster than it;
 - issue 5: HOSVD alone in at most 10 ms; reconstructing one motion
   (``MotionModel.reconstruct``, a Motion out) in at most 0.5 ms; synthesising
-  one motion (two modes blended, the third at its mean) in at most 1 ms.
+  one motion (two modes blended, the third at its mean) in at most 1 ms;
+- issue 21 (``--build``): building a 30-clip model (``build_tensor`` +
+  ``MotionModel``, what Build does) at most 1.2x as long as before issue 21.
 
 The tensor is the synthetic clip set (``motion_tensor.synthetic``): 95 frames,
 119 quaternion DOFs, 4 actors x 3 styles x 2 takes.  BLAS runs with the
@@ -18,31 +20,76 @@ other numpy code, with its own BLAS threads, runs before and between its
 calls.  Medians of wall-clock time are printed (and of CPU time, which is
 what a call costs when it has its cores).
 
+``--build`` times the build instead, on the shared HDM05 clips: per model
+(grabHighR + depositFloorR, hopBothLegs1hops + throwBasketball,
+hopBothLegs1hops + jogLeftCircle4StepsRstart; the first 3 takes of each of the
+5 actors, ``takes="all"``, the one missing cell of the last two imputed: 30
+cells) three builds, called in turn round after round so that they share the
+machine's load:
+
+- *today*: this checkout's defaults;
+- *switches off*: this checkout with the issue-21 stages that have a switch
+  off (``repair_glitches=False, references="one"``); the sign and twist
+  consistency and the time-map resampling have none, so they are in both;
+- *before 21*: the core at ``--peer`` (default 11c5df7, the commit before
+  issue 21's first), extracted with ``git archive`` into a temporary folder
+  and imported beside this checkout's as a package of its own, its clips read
+  by its own ``load_many``, with its defaults: the peer the issue's "may grow
+  by at most 20 %" is about.
+
+The ratio is of median process CPU seconds (BLAS on one thread unless
+``--threads`` says otherwise: on a shared machine the wall clock includes
+waiting for a core); wall medians are printed beside.  Then, per model, what
+today's build spends in each stage (medians over the rounds): glitch repair,
+the warping (features, DTW, time maps, resampling along them), sign and twist
+consistency, imputation and the decomposition.
+
 Usage::
 
     python benchmarks/tensor.py [--repeats 60] [--threads N]
+    python benchmarks/tensor.py --build [--repeats 7] [--data DIR] [--peer COMMIT]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import io
 import os
 import statistics
+import subprocess
 import sys
+import tarfile
+import tempfile
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+#: The commit before issue 21's first (39fd801, smooth warping): the build the issue's 20 % is about.
+BEFORE_ISSUE_21 = "11c5df7"
+BUILD_MODELS = (("grabHighR", "depositFloorR"), ("hopBothLegs1hops", "throwBasketball"),
+                ("hopBothLegs1hops", "jogLeftCircle4StepsRstart"))
+BUILD_TAKES = 3
+BUILD_TARGET = 1.2
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--repeats", type=int, default=60)
+    parser.add_argument("--repeats", type=int, default=None, help="rounds (default 60; 7 with --build)")
     parser.add_argument("--threads", type=int, default=None,
-                        help="BLAS threads for every library (default: the libraries' own)")
+                        help="BLAS threads for every library (default: the libraries' own; 1 with --build)")
+    parser.add_argument("--build", action="store_true", help="time building models of real clips (issue 21)")
+    parser.add_argument("--data", type=Path, default=REPO_ROOT.parent / "shared" / "mocap")
+    parser.add_argument("--peer", default=BEFORE_ISSUE_21, help="commit of the build before issue 21")
     args = parser.parse_args()
-    if args.threads is not None:
+    threads = 1 if args.threads is None and args.build else args.threads
+    if threads is not None:
         for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ[variable] = str(args.threads)
+            os.environ[variable] = str(threads)
+    if args.build:
+        return build_times(args.data, args.peer, args.repeats or 7)
+    args.repeats = args.repeats or 60
 
     import numpy as np
     sys.path.insert(0, str(REPO_ROOT))
@@ -127,6 +174,126 @@ def main() -> int:
     for text, ok in checks:
         print(f"{'PASS' if ok else 'MISS'}  {text}")
     return 0 if all(ok for _, ok in checks) else 1
+
+
+def _core_at(commit: str, folder: Path):
+    """The core package at ``commit``, extracted into ``folder`` and imported as a package of its own
+    (the core imports itself only relatively), beside this checkout's ``motion_tensor``."""
+    archive = subprocess.run(["git", "-C", str(REPO_ROOT), "archive", "--format=tar", commit, "motion_tensor"],
+                             check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder)
+    name = f"motion_tensor_{commit}"
+    package = folder / "motion_tensor"
+    spec = importlib.util.spec_from_file_location(name, package / "__init__.py",
+                                                  submodule_search_locations=[str(package)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _first_takes(data: Path, styles, takes: int) -> list[Path]:
+    """Per style and actor, the first ``takes`` HDM05 clips (fewer where the actor has fewer)."""
+    paths = []
+    for style in styles:
+        by_actor: dict[str, list[Path]] = {}
+        for path in sorted((data / "hdm05" / "cut_amc" / style).glob(f"HDM_*_{style}_*.amc")):
+            by_actor.setdefault(path.name.split("_")[1], []).append(path)
+        paths += [path for actor in sorted(by_actor) for path in by_actor[actor][:takes]]
+    return paths
+
+
+@contextmanager
+def _stage_clock(stages: dict[str, float]):
+    """Process CPU seconds spent in each of today's build stages, summed into ``stages`` while inside."""
+    import motion_tensor.tensor.build as build
+    import motion_tensor.tensor.model as model
+    import motion_tensor.warping.align as align
+    patched = [(build, "repaired_clip", "glitch repair"), (align, "align_motions", "warping"),
+               (build, "consistent_quaternions", "signs and twists"), (build, "impute_missing", "imputation"),
+               (model, "hosvd", "decomposition")]
+    originals = [(module, name, getattr(module, name)) for module, name, _ in patched]
+
+    def timed(function, stage):
+        def call(*args, **kwargs):
+            start = time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                stages[stage] = stages.get(stage, 0.0) + time.process_time() - start
+        return call
+    for (module, name, stage), (_, _, original) in zip(patched, originals):
+        setattr(module, name, timed(original, stage))
+    try:
+        yield
+    finally:
+        for module, name, original in originals:
+            setattr(module, name, original)
+
+
+def build_times(data: Path, peer_commit: str, repeats: int) -> int:
+    """Issue 21's build-time target: see the module docstring."""
+    sys.path.insert(0, str(REPO_ROOT))
+    import motion_tensor as today
+    if not (data / "hdm05" / "cut_amc").is_dir():
+        print(f"no HDM05 clips under {data}")
+        return 2
+    ok = True
+    with tempfile.TemporaryDirectory(prefix="motion_tensor_peer_") as folder:
+        before = _core_at(peer_commit, Path(folder))
+        print(f"build_tensor(fill='impute') + MotionModel, {repeats} rounds, median process CPU s "
+              f"(wall s); before 21 = the core at {peer_commit}")
+        print(f"{'model':44s} {'cells':>5s} {'today':>13s} {'switches off':>13s} {'before 21':>13s} "
+              f"{'/ before':>8s} {'/ off':>6s}")
+        breakdowns = []
+        for styles in BUILD_MODELS:
+            paths = _first_takes(data, styles, BUILD_TAKES)
+            clips, old_clips = today.load_many(paths), before.load_many(paths)
+            builds = {
+                "today": lambda: today.MotionModel(today.build_tensor(clips, fill="impute", takes="all")),
+                "off": lambda: today.MotionModel(today.build_tensor(clips, fill="impute", takes="all",
+                                                                    repair_glitches=False, references="one")),
+                "before": lambda: before.MotionModel(before.build_tensor(old_clips, fill="impute")),
+            }
+            cpu = {name: [] for name in builds}
+            wall = {name: [] for name in builds}
+            stages_per_round = []
+            for function in builds.values():   # warm-up: imports, segment maps
+                function()
+            for _ in range(repeats):
+                for name, function in builds.items():
+                    stages: dict[str, float] = {}
+                    with _stage_clock(stages) if name == "today" else _no_clock():
+                        start, start_cpu = time.perf_counter(), time.process_time()
+                        model = function()
+                        cpu[name].append(time.process_time() - start_cpu)
+                        wall[name].append(time.perf_counter() - start)
+                    if name == "today":
+                        stages_per_round.append(stages)
+            median = {name: statistics.median(times) for name, times in cpu.items()}
+            median_wall = {name: statistics.median(times) for name, times in wall.items()}
+            ratio, ratio_off = median["today"] / median["before"], median["today"] / median["off"]
+            ok &= ratio <= BUILD_TARGET
+            cells = model.tensor.observed.size
+            print(f"{' + '.join(styles):44s} {cells:>5d} "
+                  + " ".join(f"{median[n]:6.3f} ({median_wall[n]:4.2f})" for n in builds)
+                  + f" {ratio:7.2f}x {ratio_off:5.2f}x")
+            stage_names = list(dict.fromkeys(k for stages in stages_per_round for k in stages))
+            breakdowns.append((styles, median["today"], {k: statistics.median(s.get(k, 0.0) for s in stages_per_round)
+                                                         for k in stage_names}))
+        print("\ntoday's build by stage, median process CPU s (the warping: features, DTW, time maps, resampling)")
+        for styles, total, stages in breakdowns:
+            rest = total - sum(stages.values())
+            print(f"  {' + '.join(styles):44s} " + ", ".join(f"{k} {v:.3f}" for k, v in stages.items())
+                  + f", the rest {rest:.3f}")
+    print(f"{'PASS' if ok else 'MISS'}  build time today <= {BUILD_TARGET}x before issue 21 on every model")
+    return 0 if ok else 1
+
+
+@contextmanager
+def _no_clock():
+    yield
 
 
 if __name__ == "__main__":
