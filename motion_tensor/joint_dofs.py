@@ -17,7 +17,13 @@ import numpy as np
 from .rotations import euler_to_quat, quat_apply, quat_conjugate, quat_multiply, quat_slerp, quat_to_euler
 from .skeleton import Skeleton
 
-__all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle", "dof_interpolate"]
+__all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle", "dof_interpolate",
+           "hinges_reversed", "BENT"]
+
+#: Degrees about its axis from which a 1-DOF joint counts as bent one way: within it a joint may
+#: read either sign (elbows and fingers hyperextend by up to ~10°; HDM05 elbows pass -1° when they
+#: straighten and its uncaptured fingers sit at a constant 7°).
+BENT = 10.0
 
 
 def dof_axes(skeleton: Skeleton, joint: int) -> np.ndarray:
@@ -73,6 +79,34 @@ def dof_violation(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray) 
             excess = dof_error(skeleton, joint, new[:, joint]) - dof_error(skeleton, joint, old[:, joint])
             worst = max(worst, float(excess.max(initial=0.0)))
     return worst
+
+
+def hinges_reversed(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray) -> list[int]:
+    """The 1-DOF ``joints`` whose angle about their axis ``new`` rotations ``(F, J, 4)`` turn to the
+    other sign in most of the frames where ``old`` holds them bent (beyond :data:`BENT`).
+
+    Half a turn about the bone above a hinge keeps the limb's points only with the hinge's angle
+    negated (``R_y(π) R_x(θ) R_y(π)⁻¹ = R_x(−θ)``): an elbow bent 30° then reads −30°, bent backwards.
+    A turn that does that is not a calibration nor a repair: the capture's hinge is the body's.
+    """
+    reversed_joints = []
+    for joint in joints:
+        if len(skeleton.rotation_channels(joint)) != 1 or not _bends(skeleton, joint):
+            continue
+        before, after = hinge_angle(skeleton, joint, old[:, joint]), hinge_angle(skeleton, joint, new[:, joint])
+        bent = np.abs(before) > BENT
+        if bent.any() and np.mean(np.sign(after[bent]) != np.sign(before[bent])) > 0.5:
+            reversed_joints.append(int(joint))
+    return reversed_joints
+
+
+def _bends(skeleton: Skeleton, joint: int) -> bool:
+    """Whether a 1-DOF joint's axis is across its bone (a knee, an elbow: it bends the limb) rather than
+    along it (HDM05's wrists, which twist the forearm: either sign is a pose)."""
+    children = skeleton.children(joint)
+    bone = skeleton.offsets[children].mean(axis=0) if children else skeleton.end_sites.get(joint, np.zeros(3))
+    length = np.linalg.norm(bone)
+    return bool(length > 0 and abs(dof_axes(skeleton, joint)[0] @ bone) < np.cos(np.radians(45.0)) * length)
 
 
 def subtree(skeleton: Skeleton, joint: int) -> list[int]:

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .glitches import bone_axes
-from .joint_dofs import dof_violation, subtree
+from .joint_dofs import dof_violation, hinges_reversed, subtree
 from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_multiply,
                         quat_normalize, twist_angle)
 from .skeleton import Motion, Skeleton
@@ -68,14 +68,16 @@ class _Limb:
         clip = Motion(self.skeleton, fps=1.0, root_translation=np.zeros((len(q), 3)), rotations=q)
         return clip.positions(end_sites=self.end_sites)
 
-    def score(self, q: np.ndarray, joint: int) -> tuple[bool, bool, float]:
-        """How ``q`` leaves ``joint``'s limb: (a 1-DOF joint moved off its axis, a point moved,
-        summed mean distance of the limb's joints to the other clips' mean); smaller is better."""
+    def score(self, q: np.ndarray, joint: int) -> tuple[bool, bool, bool, float]:
+        """How ``q`` leaves ``joint``'s limb: (a 1-DOF joint bent the other way, moved off its axis,
+        a point moved, summed mean distance of the limb's joints to the other clips' mean); smaller
+        is better."""
         joints = subtree(self.skeleton, joint)
         columns = joints + [self.skeleton.n_joints + k for k, j in enumerate(self.end_sites) if j in joints]
         moved = float(np.linalg.norm(self.points(q)[:, columns] - self.points_before[:, columns], axis=-1).max())
         distance = sum(float(quat_angle(q[:, j], self.mean[:, j]).mean()) for j in joints if self.rotating[j])
-        return (dof_violation(self.skeleton, joints, q, self.original) > DOF_TOLERANCE,
+        return (bool(hinges_reversed(self.skeleton, joints, q, self.original)),
+                dof_violation(self.skeleton, joints, q, self.original) > DOF_TOLERANCE,
                 moved > POINT_TOLERANCE, distance)
 
     def compensated(self, q: np.ndarray, joint: int, angle: float) -> np.ndarray:
@@ -109,8 +111,11 @@ def _turn_back(q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, joint: int, 
 
     Tried: the turn by ``angle`` and by a half turn the same way (the only turn about the upper arm
     that a bent hinge elbow below it can follow, see :meth:`_Limb.compensated`); the one that
-    keeps the limb's 1-DOF joints on their axes and its points in place and is nearest the mean,
-    or no turn when neither keeps them.  Returns the rotations and the turn made (None: none).
+    bends no knee or elbow of the limb the other way, keeps its 1-DOF joints on their axes and its
+    points in place and is nearest the mean, or no turn when neither keeps them.  A turn that keeps
+    the points only with a bent hinge below negated (tr's rhumerus in depositFloorR, half a turn
+    from the other actors' above an elbow bent forwards like theirs) is the limb held another way,
+    not a calibration: the elbow would read bent backwards.  Returns the rotations and the turn made (None: none).
     """
     limb = _Limb(q, skeleton, axes, mean, rotating)
     plans = [(limb.score(q, joint), None, q)]

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from motion_tensor import MotionModel, build_tensor, load_many, motion_quality, resample
+from motion_tensor import MotionModel, build_tensor, load_many, motion_quality, repair_glitches, resample
 from motion_tensor.signs import POINT_TOLERANCE, consistent_quaternions
 
 #: Degrees a cell or a blend may leave a hinge: the source clips are on theirs to 1e-6°, the
@@ -37,7 +37,10 @@ def test_cells_and_blends_keep_the_1dof_joints_on_their_hinges(mocap_dir, classe
     assert off[worst] <= HINGE_LIMIT, (worst, off[worst])
 
 
-def test_a_humerus_on_another_calibration_is_turned_a_half_turn_and_the_elbow_keeps_its_hinge(mocap_dir):
+def test_a_humerus_half_a_turn_from_the_others_above_a_bent_elbow_is_motion_and_stays(mocap_dir):
+    # tr's rhumerus in depositFloorR sits half a turn about the bone from the other actors', with his
+    # elbow bent forwards (median 19-33°) as theirs: turned back, the elbow keeps its hinge only negated
+    # (main: tr's cells -36° hyperextended, HDM_tr_depositFloorR_028 -36.1°), so it is not a calibration
     folder = mocap_dir / "hdm05" / "cut_amc" / "depositFloorR"
     clips = [resample(m, n_frames=80) for m in load_many(sorted(folder.glob("HDM_*_depositFloorR_0*_120.amc")))
              if m.labels["repetition"] <= 2]
@@ -45,11 +48,21 @@ def test_a_humerus_on_another_calibration_is_turned_a_half_turn_and_the_elbow_ke
                                                   [m.skeleton for m in clips])
     for clip, q, turns in zip(clips, rotations, turned):
         after = clip.copy(rotations=q)
+        assert turns == [], (clip.name, turns)
         assert motion_quality(after).hinge_off_axis <= HINGE_LIMIT, clip.name
+        assert motion_quality(after).min_hinge_flexion >= motion_quality(clip).min_hinge_flexion - HINGE_LIMIT
         ends = sorted(clip.skeleton.end_sites)
         moved = np.linalg.norm(after.positions(end_sites=ends) - clip.positions(end_sites=ends), axis=-1)
         assert moved.max() <= POINT_TOLERANCE, (clip.name, moved.max())
-        if clip.name.startswith("HDM_tr"):
-            assert [(joint, abs(angle)) for joint, angle in turns] == [("rhumerus", 180.0)], turns
-        else:
-            assert turns == [], (clip.name, turns)
+
+
+def test_no_cell_bends_a_knee_or_an_elbow_further_back_than_its_clip(mocap_dir):
+    clips = _classes(mocap_dir, "grabHighR", "depositFloorR")
+    tensor = build_tensor(clips, fill="impute")
+    # each cell against its clip with the glitches repaired (bk's depositFloorR takes 7 and 9 bend a
+    # knee -155° back in their rfemur flips as captured); main had tr's cells at -36°
+    clip_flexion = {m.name: motion_quality(repair_glitches(m)).min_hinge_flexion for m in clips}
+    margin = {tensor.names[c]: motion_quality(tensor.motion(c)).min_hinge_flexion - clip_flexion[tensor.names[c]]
+              for c in tensor.cells()}
+    worst = min(margin, key=margin.get)
+    assert margin[worst] >= -HINGE_LIMIT, (worst, margin[worst])
