@@ -16,9 +16,9 @@ import numpy as np
 
 from .glitches import bone_axes
 from .joint_dofs import dof_violation, hinges_reversed, subtree
-from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_conjugate, quat_multiply,
-                        quat_normalize, twist_angle)
-from .skeleton import Motion, Skeleton
+from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_apply, quat_conjugate,
+                        quat_multiply, quat_normalize, twist_angle)
+from .skeleton import Skeleton
 
 __all__ = ["CALIBRATION_TWIST", "mean_tracks", "consistent_quaternions"]
 
@@ -60,21 +60,45 @@ class _Limb:
     def __init__(self, q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, mean: np.ndarray,
                  rotating: np.ndarray):
         self.original, self.skeleton, self.axes, self.mean, self.rotating = q, skeleton, axes, mean, rotating
-        self.end_sites = sorted(skeleton.end_sites)
-        self.points_before = self.points(q)
+        self.points_before: dict[int, np.ndarray] = {}
 
-    def points(self, q: np.ndarray) -> np.ndarray:
-        """Every joint's and end site's position, the root at the origin (what a turn must keep)."""
-        clip = Motion(self.skeleton, fps=1.0, root_translation=np.zeros((len(q), 3)), rotations=q)
-        return clip.positions(end_sites=self.end_sites)
+    def points(self, q: np.ndarray, joint: int) -> np.ndarray:
+        """The origins of ``joint``'s limb's joints and their end sites ``(F, P, 3)``, in the frame of
+        ``joint``'s parent at ``joint``'s origin: what a turn of the limb must keep.
+
+        The joints above, which place that frame, are the same in every trial, so a point moves in
+        the world as far as it moves here; and the limb alone is a few products where the whole
+        skeleton's kinematics was a pass per level (issue 21: build time)."""
+        skeleton = self.skeleton
+        joints = subtree(skeleton, joint)
+        row = {j: k for k, j in enumerate(joints)}
+        orientation = np.empty((len(q), len(joints), 4))
+        origin = np.zeros((len(q), len(joints), 3))
+        orientation[:, 0] = q[:, joint]
+        level = [joint]
+        while True:   # a level of the limb at a time: its joints' places and orientations in one product each
+            below = [j for j in joints if skeleton.parents[j] in level]
+            if not below:
+                break
+            rows, parents = [row[j] for j in below], [row[int(skeleton.parents[j])] for j in below]
+            origin[:, rows] = origin[:, parents] + quat_apply(orientation[:, parents], skeleton.offsets[below])
+            orientation[:, rows] = quat_multiply(orientation[:, parents], q[:, below])
+            level = below
+        ends = [j for j in sorted(skeleton.end_sites) if j in row]
+        if not ends:
+            return origin
+        rows = [row[j] for j in ends]
+        tips = origin[:, rows] + quat_apply(orientation[:, rows], np.stack([skeleton.end_sites[j] for j in ends]))
+        return np.concatenate([origin, tips], axis=1)
 
     def score(self, q: np.ndarray, joint: int) -> tuple[bool, bool, bool, float]:
         """How ``q`` leaves ``joint``'s limb: (a 1-DOF joint bent the other way, moved off its axis,
         a point moved, summed mean distance of the limb's joints to the other clips' mean); smaller
         is better."""
         joints = subtree(self.skeleton, joint)
-        columns = joints + [self.skeleton.n_joints + k for k, j in enumerate(self.end_sites) if j in joints]
-        moved = float(np.linalg.norm(self.points(q)[:, columns] - self.points_before[:, columns], axis=-1).max())
+        if joint not in self.points_before:
+            self.points_before[joint] = self.points(self.original, joint)
+        moved = float(np.linalg.norm(self.points(q, joint) - self.points_before[joint], axis=-1).max())
         distance = sum(float(quat_angle(q[:, j], self.mean[:, j]).mean()) for j in joints if self.rotating[j])
         return (bool(hinges_reversed(self.skeleton, joints, q, self.original)),
                 dof_violation(self.skeleton, joints, q, self.original) > DOF_TOLERANCE,
