@@ -4,7 +4,7 @@ by hand).  ``execute`` runs :mod:`.work.actions` (imported when it runs); it run
 import bpy
 from bpy.props import StringProperty
 
-from .scene_change import SceneChange
+from .scene_change import run_change
 
 
 class MOTION_TENSOR_OT_add_actions(bpy.types.Operator):
@@ -22,9 +22,7 @@ class MOTION_TENSOR_OT_add_actions(bpy.types.Operator):
 
     def execute(self, context):
         from .work import actions
-        with SceneChange(self, context, "Cannot add the Actions") as change:
-            actions.add_actions(self, context)
-        return change.result
+        return run_change(self, context, "Cannot add the Actions", actions.add_actions)
 
 
 classes = (MOTION_TENSOR_OT_add_actions,)

@@ -4,7 +4,7 @@ Add to Model.  Each ``execute`` runs :mod:`.work.analysis` (imported when it run
 import bpy
 from bpy.props import StringProperty
 
-from .scene_change import SceneChange
+from .scene_change import run_change
 from .state import NeedsModel
 
 
@@ -17,9 +17,7 @@ class MOTION_TENSOR_OT_analyse_clip(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import analysis
-        with SceneChange(self, context, "Cannot analyse the clip") as change:
-            analysis.analyse_clip(self, context)
-        return change.result
+        return run_change(self, context, "Cannot analyse the clip", analysis.analyse_clip)
 
 
 class MOTION_TENSOR_OT_transfer_style(NeedsModel, bpy.types.Operator):
@@ -37,9 +35,7 @@ class MOTION_TENSOR_OT_transfer_style(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import analysis
-        with SceneChange(self, context, "Cannot transfer the style") as change:
-            analysis.transfer_style(self, context)
-        return change.result
+        return run_change(self, context, "Cannot transfer the style", analysis.transfer_style)
 
 
 class MOTION_TENSOR_OT_show_confidence(NeedsModel, bpy.types.Operator):
@@ -51,9 +47,7 @@ class MOTION_TENSOR_OT_show_confidence(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import analysis
-        with SceneChange(self, context, "Cannot estimate the confidence") as change:
-            analysis.show_confidence(self, context)
-        return change.result
+        return run_change(self, context, "Cannot estimate the confidence", analysis.show_confidence)
 
 
 class MOTION_TENSOR_OT_add_to_model(NeedsModel, bpy.types.Operator):
@@ -65,9 +59,7 @@ class MOTION_TENSOR_OT_add_to_model(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import analysis
-        with SceneChange(self, context, "Cannot add the clip to the model") as change:
-            analysis.add_to_model(self, context)
-        return change.result
+        return run_change(self, context, "Cannot add the clip to the model", analysis.add_to_model)
 
 
 classes = (MOTION_TENSOR_OT_analyse_clip, MOTION_TENSOR_OT_transfer_style, MOTION_TENSOR_OT_add_to_model,

@@ -4,10 +4,10 @@ FBX per file).  ``execute`` runs :mod:`.work.batch` (imported when it runs); it 
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, StringProperty
 
-from .scene_change import BLEND_RELATIVE, ROOT_MOTION, SceneChange
+from .scene_change import BLEND_RELATIVE, ROOT_MOTION, OpensFileBrowser, run_change
 
 
-class MOTION_TENSOR_OT_batch_retarget(bpy.types.Operator):
+class MOTION_TENSOR_OT_batch_retarget(OpensFileBrowser, bpy.types.Operator):
     """Retarget every clip file of a folder (or the files chosen) onto your armature: one Action per file
     named '<file> -> <target>', and with an output folder one FBX per file"""
 
@@ -29,13 +29,7 @@ class MOTION_TENSOR_OT_batch_retarget(bpy.types.Operator):
 
     def execute(self, context):
         from .work import batch
-        with SceneChange(self, context, "Cannot batch retarget") as change:
-            batch.batch_retarget(self, context)
-        return change.result
-
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {'RUNNING_MODAL'}
+        return run_change(self, context, "Cannot batch retarget", batch.batch_retarget)
 
 
 classes = (MOTION_TENSOR_OT_batch_retarget,)

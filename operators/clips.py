@@ -10,7 +10,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import SceneChange
+from .scene_change import file_kind, run_change
 from .state import NeedsClipArmature
 
 
@@ -43,9 +43,7 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
 
     def execute(self, context):
         from .work import clips
-        with SceneChange(self, context, "Cannot import") as change:
-            clips.import_clips(self, context)
-        return change.result
+        return run_change(self, context, "Cannot import", clips.import_clips)
 
     def invoke(self, context, event):
         from ..motion_tensor.formats import clip_file_filter
@@ -53,21 +51,16 @@ class MOTION_TENSOR_OT_import_clips(bpy.types.Operator, ImportHelper):
         return super().invoke(context, event)
 
 
-class MOTION_TENSOR_OT_export_bvh(NeedsClipArmature, bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_export_bvh(NeedsClipArmature, file_kind(".bvh"), bpy.types.Operator, ExportHelper):
     """Export the active MotionTensor armature's Action as a BVH file"""
 
     bl_idname = "motion_tensor.export_bvh"
     bl_label = "Export BVH"
     bl_options = {'REGISTER', 'UNDO'}
 
-    filename_ext = ".bvh"
-    filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
-
     def execute(self, context):
         from .work import clips
-        with SceneChange(self, context, f"Cannot export {context.view_layer.objects.active.name}") as change:
-            clips.export_bvh(self, context)
-        return change.result
+        return run_change(self, context, f"Cannot export {context.view_layer.objects.active.name}", clips.export_bvh)
 
 
 def menu_import(self, context):

@@ -6,7 +6,7 @@ Each ``execute`` runs :mod:`.work.compare` (imported when it runs).
 import bpy
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from .scene_change import BLEND_RELATIVE, MATCH_SCENE_TIMING, SceneChange
+from .scene_change import BLEND_RELATIVE, MATCH_SCENE_TIMING, OpensFileBrowser, SceneChange, run_change
 from .state import NeedsModel
 
 
@@ -26,9 +26,7 @@ class MOTION_TENSOR_OT_compare(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import compare
-        with SceneChange(self, context, "Cannot compare") as change:
-            compare.compare(self, context)
-        return change.result
+        return run_change(self, context, "Cannot compare", compare.compare)
 
 
 class MOTION_TENSOR_OT_clear_comparison(bpy.types.Operator):
@@ -46,7 +44,7 @@ class MOTION_TENSOR_OT_clear_comparison(bpy.types.Operator):
         return change.result
 
 
-class MOTION_TENSOR_OT_render_comparison(NeedsModel, bpy.types.Operator):
+class MOTION_TENSOR_OT_render_comparison(NeedsModel, OpensFileBrowser, bpy.types.Operator):
     """Render the comparison: H.264 video of the whole clip (.mp4), a PNG sequence (a folder), or
     original | reconstruction | synthesis as still panels (.png, one row per frame)"""
 
@@ -65,15 +63,9 @@ class MOTION_TENSOR_OT_render_comparison(NeedsModel, bpy.types.Operator):
     resolution: IntProperty(name="Panel Size", default=360, min=64, max=4096,
                             description="Height of the picture (and width of each still panel), pixels")
 
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {'RUNNING_MODAL'}
-
     def execute(self, context):
         from .work import compare
-        with SceneChange(self, context, "Cannot render the comparison") as change:
-            compare.render_comparison(self, context)
-        return change.result
+        return run_change(self, context, "Cannot render the comparison", compare.render_comparison)
 
 
 classes = (

@@ -2,7 +2,7 @@
 
 import bpy
 
-from .scene_change import SceneChange
+from .scene_change import run_change
 from .state import NeedsClipArmature
 
 
@@ -20,9 +20,7 @@ class MOTION_TENSOR_OT_show_features(NeedsClipArmature, bpy.types.Operator):
     def execute(self, context):
         from .work import features
         action = context.view_layer.objects.active.animation_data.action  # the poll's clip armature
-        with SceneChange(self, context, f"Cannot compute features of {action.name}") as change:
-            features.show_features(self, context)
-        return change.result
+        return run_change(self, context, f"Cannot compute features of {action.name}", features.show_features)
 
 
 classes = (MOTION_TENSOR_OT_show_features,)

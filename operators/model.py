@@ -4,10 +4,10 @@ Each ``execute`` runs :mod:`.work.model` (imported when it runs).
 """
 
 import bpy
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import MATCH_SCENE_TIMING, SceneChange
+from .scene_change import MATCH_SCENE_TIMING, file_kind, run_change
 from .state import NeedsModel
 
 
@@ -23,44 +23,34 @@ class MOTION_TENSOR_OT_build_model(bpy.types.Operator):
 
     def execute(self, context):
         from .work import model
-        with SceneChange(self, context, "Cannot build the model") as change:
-            model.build_model(self, context)
-        return change.result
+        return run_change(self, context, "Cannot build the model", model.build_model)
 
 
-class MOTION_TENSOR_OT_save_model(NeedsModel, bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_save_model(NeedsModel, file_kind(".npz"), bpy.types.Operator, ExportHelper):
     """Save the scene's motion model as a .npz model file"""
 
     bl_idname = "motion_tensor.save_model"
     bl_label = "Save Model"
     bl_options = {'REGISTER'}
 
-    filename_ext = ".npz"
-    filter_glob: StringProperty(default="*.npz", options={'HIDDEN'})
-
     def execute(self, context):
         from .work import model
-        with SceneChange(self, context, "Cannot save the model") as change:
-            model.save_model(self, context)
-        return change.result
+        return run_change(self, context, "Cannot save the model", model.save_model)
 
 
-class MOTION_TENSOR_OT_load_model(bpy.types.Operator, ImportHelper):
+class MOTION_TENSOR_OT_load_model(file_kind(".npz"), bpy.types.Operator, ImportHelper):
     """Load a .npz model file into the scene (packed into the .blend), with its sliders"""
 
     bl_idname = "motion_tensor.load_model"
     bl_label = "Load Model"
     bl_options = {'REGISTER', 'UNDO'}
 
-    filename_ext = ".npz"
-    filter_glob: StringProperty(default="*.npz", options={'HIDDEN'})
     match_scene_timing: BoolProperty(**MATCH_SCENE_TIMING)
 
     def execute(self, context):
         from .work import model
-        with SceneChange(self, context, f"Cannot load the model {bpy.path.abspath(self.filepath)}") as change:
-            model.load_model_file(self, context)
-        return change.result
+        return run_change(self, context, f"Cannot load the model {bpy.path.abspath(self.filepath)}",
+                          model.load_model_file)
 
 
 classes = (

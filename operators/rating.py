@@ -7,7 +7,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import MATCH_SCENE_TIMING, SceneChange
+from .scene_change import MATCH_SCENE_TIMING, OpensFileBrowser, file_kind, run_change
 from .state import RATING_ITEMS, SESSION_RATING_ITEMS, NeedsModel
 
 
@@ -30,9 +30,7 @@ class MOTION_TENSOR_OT_start_rating_session(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot start the rating session") as change:
-            rating.start_session(self, context)
-        return change.result
+        return run_change(self, context, "Cannot start the rating session", rating.start_session)
 
 
 class MOTION_TENSOR_OT_show_rating_pair(bpy.types.Operator):
@@ -47,9 +45,7 @@ class MOTION_TENSOR_OT_show_rating_pair(bpy.types.Operator):
 
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot show the pair") as change:
-            rating.show_next_pair(self, context)
-        return change.result
+        return run_change(self, context, "Cannot show the pair", rating.show_next_pair)
 
 
 class MOTION_TENSOR_OT_rate_pair(bpy.types.Operator):
@@ -65,12 +61,10 @@ class MOTION_TENSOR_OT_rate_pair(bpy.types.Operator):
 
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot rate the pair") as change:
-            rating.rate_pair(self, context)
-        return change.result
+        return run_change(self, context, "Cannot rate the pair", rating.rate_pair)
 
 
-class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
+class MOTION_TENSOR_OT_render_rating_session(NeedsModel, OpensFileBrowser, bpy.types.Operator):
     """Render the session for rating outside Blender: a folder for the rater with one video per pair
     (pair_01.mp4, ...) and a sheet of pair numbers to fill in; the key to the pairs goes beside the
     folder (<folder>.key.json), not in it"""
@@ -83,26 +77,18 @@ class MOTION_TENSOR_OT_render_rating_session(NeedsModel, bpy.types.Operator):
     resolution: IntProperty(name="Height", default=360, min=64, max=2160, description="Video height, pixels")
     match_scene_timing: BoolProperty(**MATCH_SCENE_TIMING)
 
-    def invoke(self, context, event):
-        context.window_manager.fileselect_add(self)
-        return {'RUNNING_MODAL'}
-
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot render the rating session") as change:
-            rating.render_session(self, context)
-        return change.result
+        return run_change(self, context, "Cannot render the rating session", rating.render_session)
 
 
-class MOTION_TENSOR_OT_import_ratings(bpy.types.Operator, ImportHelper):
+class MOTION_TENSOR_OT_import_ratings(file_kind(".csv"), bpy.types.Operator, ImportHelper):
     """Take the ratings of a filled sheet (or a ratings CSV) into the rating session, joined with its key"""
 
     bl_idname = "motion_tensor.import_ratings"
     bl_label = "Import Ratings"
     bl_options = {'REGISTER', 'UNDO'}
 
-    filename_ext = ".csv"
-    filter_glob: StringProperty(default="*.csv", options={'HIDDEN'})
     key: StringProperty(name="Key", subtype='FILE_PATH',
                         description="The session's key file (<folder>.key.json, written by Render Rating "
                                     "Session); empty: the scene's rating session, else the key beside the "
@@ -110,9 +96,7 @@ class MOTION_TENSOR_OT_import_ratings(bpy.types.Operator, ImportHelper):
 
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot import the ratings") as change:
-            rating.import_sheet(self, context)
-        return change.result
+        return run_change(self, context, "Cannot import the ratings", rating.import_sheet)
 
 
 class MOTION_TENSOR_OT_rate_comparison(bpy.types.Operator):
@@ -135,12 +119,10 @@ class MOTION_TENSOR_OT_rate_comparison(bpy.types.Operator):
 
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot rate the comparison") as change:
-            rating.rate_comparison(self, context)
-        return change.result
+        return run_change(self, context, "Cannot rate the comparison", rating.rate_comparison)
 
 
-class MOTION_TENSOR_OT_export_ratings(bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_export_ratings(file_kind(".csv"), bpy.types.Operator, ExportHelper):
     """Write the ratings to CSV (rater, clip, ranks, memory %, E_mot, original side, rating, seconds
     watched): the session's pairs, rated or not, and the single ratings"""
 
@@ -148,14 +130,9 @@ class MOTION_TENSOR_OT_export_ratings(bpy.types.Operator, ExportHelper):
     bl_label = "Export Ratings"
     bl_options = {'REGISTER'}
 
-    filename_ext = ".csv"
-    filter_glob: StringProperty(default="*.csv", options={'HIDDEN'})
-
     def execute(self, context):
         from .work import rating
-        with SceneChange(self, context, "Cannot export the ratings") as change:
-            rating.export_ratings(self, context)
-        return change.result
+        return run_change(self, context, "Cannot export the ratings", rating.export_ratings)
 
 
 classes = (

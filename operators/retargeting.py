@@ -6,7 +6,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, file_kind, run_change
 
 
 class _BetweenArmatures:
@@ -14,13 +14,6 @@ class _BetweenArmatures:
 
     source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
     target: StringProperty(name="Target", description="Default: the Retarget panel's")
-
-
-class _BoneMapFile:
-    """Operator mixin: a bone map preset's file (JSON)."""
-
-    filename_ext = ".json"
-    filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
 
 
 class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
@@ -45,9 +38,7 @@ class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
 
     def execute(self, context):
         from .work import retarget
-        with SceneChange(self, context, "Cannot retarget") as change:
-            retarget.retarget_onto(self, context)
-        return change.result
+        return run_change(self, context, "Cannot retarget", retarget.retarget_onto)
 
 
 class MOTION_TENSOR_OT_find_bone_map(_BetweenArmatures, bpy.types.Operator):
@@ -59,12 +50,10 @@ class MOTION_TENSOR_OT_find_bone_map(_BetweenArmatures, bpy.types.Operator):
 
     def execute(self, context):
         from .work import retarget
-        with SceneChange(self, context, "Cannot map the bones") as change:
-            retarget.find_map(self, context)
-        return change.result
+        return run_change(self, context, "Cannot map the bones", retarget.find_map)
 
 
-class MOTION_TENSOR_OT_load_bone_map(_BetweenArmatures, _BoneMapFile, bpy.types.Operator, ImportHelper):
+class MOTION_TENSOR_OT_load_bone_map(_BetweenArmatures, file_kind(".json"), bpy.types.Operator, ImportHelper):
     """Load a bone map preset (JSON) for the source armature and the retarget target"""
 
     bl_idname = "motion_tensor.load_bone_map"
@@ -73,12 +62,10 @@ class MOTION_TENSOR_OT_load_bone_map(_BetweenArmatures, _BoneMapFile, bpy.types.
 
     def execute(self, context):
         from .work import retarget
-        with SceneChange(self, context, "Cannot load the bone map") as change:
-            retarget.load_map(self, context)
-        return change.result
+        return run_change(self, context, "Cannot load the bone map", retarget.load_map)
 
 
-class MOTION_TENSOR_OT_save_bone_map(_BoneMapFile, bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_save_bone_map(file_kind(".json"), bpy.types.Operator, ExportHelper):
     """Save the Retarget panel's bone map as a JSON preset"""
 
     bl_idname = "motion_tensor.save_bone_map"
@@ -87,27 +74,21 @@ class MOTION_TENSOR_OT_save_bone_map(_BoneMapFile, bpy.types.Operator, ExportHel
 
     def execute(self, context):
         from .work import retarget
-        with SceneChange(self, context, "Cannot save the bone map") as change:
-            retarget.save_map(self, context)
-        return change.result
+        return run_change(self, context, "Cannot save the bone map", retarget.save_map)
 
 
-class MOTION_TENSOR_OT_export_retarget_bvh(bpy.types.Operator, ExportHelper):
+class MOTION_TENSOR_OT_export_retarget_bvh(file_kind(".bvh"), bpy.types.Operator, ExportHelper):
     """Export the retarget target's Action as a BVH file (the rig's body bones, as Retarget keys them)"""
 
     bl_idname = "motion_tensor.export_retarget_bvh"
     bl_label = "Export Retargeted BVH"
     bl_options = {'REGISTER'}
 
-    filename_ext = ".bvh"
-    filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
     target: StringProperty(name="Target", description="Armature to export (default: the Retarget panel's)")
 
     def execute(self, context):
         from .work import retarget
-        with SceneChange(self, context, "Cannot export the retargeted BVH") as change:
-            retarget.export_bvh(self, context)
-        return change.result
+        return run_change(self, context, "Cannot export the retargeted BVH", retarget.export_bvh)
 
 
 classes = (MOTION_TENSOR_OT_retarget, MOTION_TENSOR_OT_export_retarget_bvh, MOTION_TENSOR_OT_find_bone_map,

@@ -7,6 +7,11 @@ Every operator's ``execute`` runs its work inside :class:`SceneChange`::
         self.report({'INFO'}, ...)
     return change.result
 
+or, when one function of its work module does it all, :func:`run_change`::
+
+    from .work import model
+    return run_change(self, context, "Cannot build the model", model.build_model)
+
 On entry it records the data-blocks that exist and snapshots the scene's
 MotionTensor state (the packed model, sliders, ranks, the values of the
 listed clips and their import warnings, panel values, the Retarget panel's target, bone map and values, scene timing); on one of those errors it removes
@@ -23,6 +28,7 @@ import os
 from contextlib import contextmanager
 
 import bpy
+from bpy.props import StringProperty
 
 from .names import IMPORT_WARNING, MODEL_PROPERTY
 from .packed_model import set_model_bytes
@@ -98,6 +104,23 @@ ROOT_MOTION = {"name": "Root Motion", "default": 'KEEP', "items": [
                              "that walks on the spot, for engines that move the character"),
     ('OBJECT', "On the Object", "Horizontal travel and heading keyed on the armature object, the root bone "
                                 "staying over it (root motion for game engines)")]}
+
+
+def file_kind(extension: str) -> type:
+    """Operator mixin for ImportHelper and ExportHelper: files ending in ``extension`` (".npz"), the
+    only ones the file browser lists."""
+    # Spelled out: this module's annotations are strings (``from __future__``) that Blender evaluates
+    # in the module, where a class body's ``extension`` would not be found.
+    return type("FileKind", (), {"filename_ext": extension, "__annotations__": {
+        "filter_glob": StringProperty(default="*" + extension, options={'HIDDEN'})}})
+
+
+class OpensFileBrowser:
+    """Operator mixin: invoking it opens the file browser on its ``filepath`` or ``directory`` first."""
+
+    def invoke(self, context, event):
+        context.window_manager.fileselect_add(self)
+        return {'RUNNING_MODAL'}
 
 
 def scene_rate(scene) -> float:
@@ -295,3 +318,11 @@ class SceneChange:
                         setattr(clip, name, value)
                 except ReferenceError:  # a pointer to a data-block removed above
                     setattr(clip, name, None)
+
+
+def run_change(operator, context, failure: str, work) -> set[str]:
+    """``work(operator, context)`` as one :class:`SceneChange`: the operator's result,
+    ``{'CANCELLED'}`` with ``"<failure>: <error>"`` reported when the work refuses."""
+    with SceneChange(operator, context, failure) as change:
+        work(operator, context)
+    return change.result

@@ -7,7 +7,7 @@ starts at the update callbacks of :mod:`.state`.
 import bpy
 from bpy.props import BoolProperty, EnumProperty, StringProperty
 
-from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, SceneChange
+from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, run_change
 from .state import NeedsModel
 
 
@@ -30,9 +30,7 @@ class MOTION_TENSOR_OT_synthesize(NeedsModel, bpy.types.Operator):
 
     def execute(self, context):
         from .work import synthesis
-        with SceneChange(self, context, "Cannot synthesize") as change:
-            synthesis.synthesize(self, context)
-        return change.result
+        return run_change(self, context, "Cannot synthesize", synthesis.synthesize)
 
 
 classes = (MOTION_TENSOR_OT_synthesize,)

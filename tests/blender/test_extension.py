@@ -125,6 +125,22 @@ def test_the_wheel_for_this_python_is_unpacked_and_imports(registered):
     assert result.stdout.strip() == "[0.    0.    0.479 0.878]"
 
 
+def test_operators_register_what_their_mixins_declare(registered):
+    """A file operator's file kind (filename_ext, the hidden filter_glob) and the file browser's invoke
+    come from shared mixins: Blender registers a mixin's property annotations on each operator."""
+    kinds = {"export_bvh": ".bvh", "export_retarget_bvh": ".bvh", "save_model": ".npz", "load_model": ".npz",
+             "import_ratings": ".csv", "export_ratings": ".csv", "load_bone_map": ".json", "save_bone_map": ".json"}
+    for name, extension in kinds.items():
+        glob = getattr(bpy.ops.motion_tensor, name).get_rna_type().properties["filter_glob"]
+        assert (glob.default, glob.is_hidden) == ("*" + extension, True), name
+        assert getattr(bpy.types, f"MOTION_TENSOR_OT_{name}").filename_ext == extension, name
+    load_map = bpy.ops.motion_tensor.load_bone_map.get_rna_type().properties
+    assert {"source", "target", "filepath", "filter_glob"} <= set(load_map.keys())
+    for name in ("batch_retarget", "render_comparison", "render_rating_session"):
+        operator = getattr(bpy.types, f"MOTION_TENSOR_OT_{name}")
+        assert operator.invoke is registered.operators.scene_change.OpensFileBrowser.invoke, name
+
+
 def test_registration_imports_no_core_and_disable_unregisters(extension):
     # A fresh Blender process with the same HOME: enabling must not import the core (or scipy).
     code = (

@@ -75,20 +75,34 @@ def test_operators_are_named_and_undoable_when_they_change_data():
             "motion_tensor.compare", "motion_tensor.render_comparison", "motion_tensor.load_model"} <= seen
 
 
+def _runs_in_one_scene_change(function) -> bool:
+    """Whether ``function`` runs its work in one ``with SceneChange(...) as change`` and returns
+    ``change.result`` alone."""
+    withs = [w for w in ast.walk(function) if isinstance(w, ast.With)
+             and any(isinstance(i.context_expr, ast.Call) and getattr(i.context_expr.func, "id", None)
+                     == "SceneChange" and i.optional_vars is not None for i in w.items)]
+    if len(withs) != 1:
+        return False
+    name = next(i.optional_vars.id for i in withs[0].items if i.optional_vars is not None)
+    return [ast.unparse(r.value) for r in ast.walk(function) if isinstance(r, ast.Return)] == [f"{name}.result"]
+
+
 def test_every_operator_changes_the_scene_through_scene_change():
     """``execute`` runs its work in ``with SceneChange(self, context, ...) as change`` and returns
-    ``change.result``: one place reports a failure, rolls back and returns {'CANCELLED'}."""
+    ``change.result``, or returns ``run_change(self, context, failure, work)``, which does that for one
+    work function: one place reports a failure, rolls back and returns {'CANCELLED'}."""
+    run_change = next(f for f in _tree(ROOT / "operators" / "scene_change.py").body
+                      if isinstance(f, ast.FunctionDef) and f.name == "run_change")
+    assert _runs_in_one_scene_change(run_change)
     for path, node in _operator_classes():
         execute = next((f for f in node.body if isinstance(f, ast.FunctionDef) and f.name == "execute"), None)
         assert execute is not None, node.name
-        withs = [w for w in ast.walk(execute) if isinstance(w, ast.With)
-                 and any(isinstance(i.context_expr, ast.Call) and getattr(i.context_expr.func, "id", None)
-                         == "SceneChange" and i.optional_vars is not None for i in w.items)]
-        assert len(withs) == 1, f"{path.name}: {node.name} does not run in one SceneChange"
-        name = next(i.optional_vars.id for i in withs[0].items if i.optional_vars is not None)
-        returns = [r for r in ast.walk(execute) if isinstance(r, ast.Return)]
-        assert [ast.unparse(r.value) for r in returns] == [f"{name}.result"], \
-            f"{path.name}: {node.name} returns other than {name}.result"
+        returns = [r.value for r in ast.walk(execute) if isinstance(r, ast.Return)]
+        through_run_change = len(returns) == 1 and isinstance(returns[0], ast.Call) \
+            and getattr(returns[0].func, "id", None) == "run_change" \
+            and [ast.unparse(a) for a in returns[0].args[:2]] == ["self", "context"]
+        assert through_run_change or _runs_in_one_scene_change(execute), \
+            f"{path.name}: {node.name} does not run in one SceneChange"
     sets = [n for p in (ROOT / "operators").rglob("*.py") for n in ast.walk(_tree(p))
             if isinstance(n, ast.Set) and any(getattr(e, "value", None) == "CANCELLED" for e in n.elts)]
     assert len(sets) == 1  # the one in scene_change.py
@@ -104,15 +118,16 @@ def test_clip_formats_come_from_the_core_table():
 
 
 def _work_function(path, execute):
-    """The work function an operator's ``execute`` calls: ``module.function(self, context)`` after its one
-    deferred ``from .work import module`` (or ``from . import module``)."""
+    """The work function an operator's ``execute`` runs: ``module.function``, called or handed to
+    ``run_change``, after its one deferred ``from .work import module`` (or ``from . import module``)."""
     imported = next(n for n in ast.walk(execute) if isinstance(n, ast.ImportFrom))
     module = imported.names[0].name
     folder = path.parent / (imported.module or "") if imported.level == 1 else path.parent.parent
-    call = next(n for n in ast.walk(execute) if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
-                and getattr(n.func.value, "id", None) == module)
+    # called, or handed to run_change
+    work = next(n for n in ast.walk(execute) if isinstance(n, ast.Attribute)
+                and getattr(n.value, "id", None) == module)
     tree = _tree(folder / f"{module}.py")
-    return next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == call.func.attr)
+    return next(f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == work.attr)
 
 
 def test_long_operators_show_progress():

@@ -385,7 +385,7 @@ def test_the_readme_example_puts_a_style_blend_on_a_metarig(clean_scene, tmp_pat
     assert (tmp_path / "character.fbx").stat().st_size > 0 and (tmp_path / "character.blend").exists()
     readme = (examples.parents[2] / "README.md").read_text(encoding="utf-8")
     text = (examples / "your_character.py").read_text(encoding="utf-8")
-    assert text[text.index("import importlib"):] in readme, "README's copy of your_character.py is out of date"
+    assert text[text.index("import json"):] in readme, "README's copy of your_character.py is out of date"
 
 
 def test_the_live_contacts_follow_a_blended_timing(scene, registered):

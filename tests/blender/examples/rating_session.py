@@ -9,29 +9,20 @@ numbers, the key beside them), fills the sheet as a rater would, imports it,
 exports the ratings with E_mot and analyses them.
 """
 import csv
-import importlib
 import sys
 from pathlib import Path
 
 import bpy
 
+sys.path.insert(0, str(Path(__file__).parent))
+from demo_model import build_demo_model, extension_core  # noqa: E402  (demo_model.py, beside this script)
+
 out = Path(sys.argv[sys.argv.index("--") + 1])
 out.mkdir(parents=True, exist_ok=True)
-extension = next(name for name in bpy.context.preferences.addons.keys() if name.endswith(".motion_tensor"))
-core = importlib.import_module(extension + ".motion_tensor")
 
 # 1. The demo model: the procedural clip set written as BVH, imported, labelled and built.
-motions = core.synthetic_motions(n_actors=2, n_styles=2, n_repetitions=2)
-(out / "clips").mkdir(exist_ok=True)
-for motion in motions:
-    core.save_bvh(motion, out / "clips" / f"{motion.name}.bvh")
-bpy.ops.motion_tensor.import_clips(directory=str(out / "clips"), files=[{"name": f"{m.name}.bvh"} for m in motions],
-                                   use_clip_frame_rate=True)  # every captured frame keyed for the model
-settings = bpy.context.scene.motion_tensor
-labels = {m.name: m.labels for m in motions}
-for clip in settings.clips:
-    clip.actor, clip.style, clip.repetition = (str(labels[clip.name][k]) for k in ("actor", "style", "repetition"))
-bpy.ops.motion_tensor.build_model()
+settings = build_demo_model(out)
+core = extension_core()
 print(f"model {settings.tensor_shape}")
 
 # 2. A blind session of 2 clips x 3 rank settings, rendered: the rater's folder session/ holds pair_01.mp4 ...
