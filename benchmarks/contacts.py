@@ -35,7 +35,12 @@ exceed (median 0.25 m/s).  Since the fix releases a held foot at most 0.2 m/s ba
 path and low-passes the knees' correction off their contacts: grab/deposit 86 of 104, hop/jog
 as stored 29 -> 79, at their timing 56 -> 63 of 82; every blend, style and the default weights
 add at most 2 deg/frame of p99 pop (actor mm/tr 8.1 -> 12.2 before, 8.8 now); what fails is
-reconstructions (toe speed, some pop) and the jog alone on one reference (toe speed).
+reconstructions (toe speed, some pop) and the jog alone on one reference (toe speed).  Since free
+feet are lifted by the speed they have once shifted (also where no foot ever stands), contacts are
+held from where the foot settled and the root's shared rise is low-passed: grab/deposit 102 of 104,
+hop/jog as stored 75 -> 78, at their timing 80 -> 81 of 82; what fails is reconstructions' pop
+(the ankle keeping its world orientation under a moving knee); the blends' mean jerk 67 -> 70 m/s^3
+(96 before).
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

@@ -4,6 +4,7 @@ feet planted on it where the source's touch theirs (``retarget(..., fix_feet=Tru
 from __future__ import annotations
 
 from ..physics.contacts import fix_foot_skate, foot_contacts
+from ..quality import toe_contacts
 from ..rotations import up_axis_turn
 from ..skeleton import Motion
 
@@ -22,5 +23,9 @@ def floor_on_target(floor, motion: Motion, result: Motion):
 def feet_on_floor(motion: Motion, moved: Motion, floor) -> Motion:
     """``moved`` (``motion`` retargeted) with its feet planted where the source's touch ``floor``,
     the floor the source stands on (:func:`~motion_tensor.physics.contacts.find_floor`'s),
-    carried onto the target (:func:`floor_on_target`)."""
-    return fix_foot_skate(moved, foot_contacts(motion, floor), floor=floor_on_target(floor, motion, moved))
+    carried onto the target (:func:`floor_on_target`).  The source touches where
+    :func:`~motion_tensor.physics.contacts.foot_contacts` or an onlooker
+    (:func:`~motion_tensor.quality.toe_contacts`) sees it touch: a run's feet land faster
+    than a contact of the former starts."""
+    contacts = foot_contacts(motion, floor) | toe_contacts(motion, floor)
+    return fix_foot_skate(moved, contacts, floor=floor_on_target(floor, motion, moved))

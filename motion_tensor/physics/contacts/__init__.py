@@ -20,8 +20,8 @@ near the floor, the lowest toe, knees off their hinge).
 :func:`fix_foot_skate` finds the contacts on the motion itself (the caller's,
 e.g. a synthesis's source cells, add frames where the foot is low and slow
 enough to stand), holds each planted foot at its place with its lowest point
-on the floor, lifts feet that would end below the floor and stepping feet
-clear of it, and solves the legs by two-bone IK whose knee turns about its
+on the floor, lifts feet that would end below the floor and free feet that
+travel over it (as they move once shifted) clear of it, and solves the legs by two-bone IK whose knee turns about its
 hinge when it has one rotation channel (never past straight).  The root keeps
 its path across the floor: held feet never pull the body back; where a leg
 cannot reach, the body sinks a little, then the foot is released smoothly.
@@ -49,10 +49,10 @@ Examples
 
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, MIN_SLOPE_SPAN, RELEASE_HEIGHT, RELEASE_SPEED,
                      Floor, blended_contacts, cell_contacts, find_floor, foot_contacts, foot_skate)
-from .foot_fix import (BLEND_SECONDS, CATCH_UP_SPEED, CLEARANCE, KNEE_BEND, KNEE_SMOOTHING, MAX_DROP,
-                       MIN_SWING, SOFT_REACH, fix_foot_skate)
+from .foot_fix import (BLEND_SECONDS, BODY_SMOOTHING, CATCH_UP_SPEED, CLEARANCE, KNEE_BEND, KNEE_SMOOTHING,
+                       MAX_DROP, MIN_SWING, SOFT_REACH, TOUCH_LIFT, fix_foot_skate)
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT",
            "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
-           "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "Floor", "find_floor", "foot_contacts",
-           "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts"]
+           "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "BODY_SMOOTHING", "TOUCH_LIFT", "Floor", "find_floor",
+           "foot_contacts", "foot_skate", "fix_foot_skate", "cell_contacts", "blended_contacts"]

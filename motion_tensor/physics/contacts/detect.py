@@ -220,12 +220,15 @@ def _horizontal(feet: _Feet, vectors: np.ndarray) -> np.ndarray:
     return vectors
 
 
-def _touching_speed(feet: _Feet, heights: np.ndarray, fps: float) -> np.ndarray:
+def _touching_speed(feet: _Feet, heights: np.ndarray, fps: float,
+                    points: np.ndarray | None = None) -> np.ndarray:
     """``(2, F)`` horizontal speed of each foot's slowest point near the floor (its pivot:
-    a rolling foot turns about the point it stands on); the lowest point's if none is near."""
-    if feet.points.shape[1] < 2:
-        return np.zeros(feet.points.shape[:2])
-    velocity = _horizontal(feet, np.gradient(feet.points, axis=1)) * fps
+    a rolling foot turns about the point it stands on); the lowest point's if none is near.
+    ``points`` (default the feet's own) are the foot points where a fix moves them."""
+    points = feet.points if points is None else points
+    if points.shape[1] < 2:
+        return np.zeros(points.shape[:2])
+    velocity = _horizontal(feet, np.gradient(points, axis=1)) * fps
     speed = np.linalg.norm(velocity, axis=-1)
     near = heights < RELEASE_HEIGHT
     near |= heights == heights.min(axis=-1, keepdims=True)
@@ -237,14 +240,17 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
 
 
-def _hysteresis(strict: np.ndarray, loose: np.ndarray, min_frames: int) -> np.ndarray:
-    """Contacts starting at a ``strict`` frame and lasting while ``loose`` holds; contacts
+def _hysteresis(strict: np.ndarray, loose: np.ndarray, min_frames: int,
+                landing: bool = False) -> np.ndarray:
+    """Contacts starting at a ``strict`` frame and lasting while ``loose`` holds; with
+    ``landing`` they start where ``loose`` began (a foot settling onto the floor); contacts
     shorter than ``min_frames`` dropped."""
     out = np.zeros_like(loose)
     for start, stop in _runs(loose):
         entered = np.flatnonzero(strict[start:stop])
-        if len(entered) and stop - start - entered[0] >= min_frames:
-            out[start + entered[0]:stop] = True
+        first = 0 if landing or not len(entered) else entered[0]
+        if len(entered) and stop - start - first >= min_frames:
+            out[start + first:stop] = True
     return out
 
 

@@ -15,7 +15,7 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
                      _with_ancestors)
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
-           "KNEE_SMOOTHING", "fix_foot_skate"]
+           "KNEE_SMOOTHING", "BODY_SMOOTHING", "TOUCH_LIFT", "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -32,6 +32,10 @@ MIN_SWING = 0.2
 #: A foot in the air clears the floor by at least this much (m), so a free foot never
 #: drags along it.
 CLEARANCE = CONTACT_HEIGHT
+#: While planted where the caller's contacts say it touches, a foot is lifted ahead of its
+#: take-off at most this high (m): below the 3 cm within which an onlooker sees it touch
+#: (:data:`motion_tensor.quality.NEAR_FLOOR`).
+TOUCH_LIFT = 0.02
 #: Beyond this share of its length (or its own extension, if more) a leg reaches a held
 #: foot ever more softly (see ``_soft_reach``).
 SOFT_REACH = 0.9
@@ -40,6 +44,10 @@ SOFT_REACH = 0.9
 #: there a foot's goal turns fast (the body settling, a foot released while it takes off) and
 #: the two-bone solution follows it frame by frame, popping the knee on top of its own motion.
 KNEE_SMOOTHING = 1.0 / 30.0
+
+#: The root's rise or sinking by what both feet share is low-passed over this long (s, the
+#: Gaussian's sigma).
+BODY_SMOOTHING = 0.05
 
 #: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
 KNEE_BEND = np.radians(10.0)
@@ -50,10 +58,12 @@ def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: fl
 
     Heights count from the floor, or from the motion's own typical lowest foot point
     where that is higher (a rig whose feet hover, e.g. a retarget onto longer feet, still
-    stands).  A contact starts where the foot is low and slow (:func:`foot_contacts`'s
-    thresholds) or where ``given`` (the source's contacts) says so and the foot is within
-    the looser release thresholds; it lasts while those hold.  A foot that travels is
-    free whatever ``given`` says.
+    stands).  A contact is a stretch within the looser release thresholds in which the
+    foot is somewhere low and slow (:func:`foot_contacts`'s thresholds) or ``given`` (the
+    source's contacts) says so: it lasts while those hold and starts where the foot came
+    within them, as it settles onto the floor (held from there, the landing foot no longer
+    slides in before the hold; lifted clear there, it never touched).  A foot that travels
+    is free whatever ``given`` says.
     """
     typical = np.percentile(heights.min(axis=(0, 2)), 5) if heights.size else 0.0
     relative = heights - max(0.0, typical)
@@ -64,7 +74,7 @@ def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: fl
     if given is not None:
         strict |= given.T & loose
     min_frames = max(1, int(round(MIN_CONTACT * fps)))
-    planted = np.stack([_hysteresis(strict[s], loose[s], min_frames) for s in range(2)])
+    planted = np.stack([_hysteresis(strict[s], loose[s], min_frames, landing=True) for s in range(2)])
     # A foot that stays low between two contacts for a moment has not stepped: held on.
     gap = int(round(MIN_SWING * fps))
     for side in range(2):
@@ -119,14 +129,18 @@ def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: fl
     return offsets
 
 
-def _envelope_above(values: np.ndarray, radius: int) -> np.ndarray:
+def _envelope_above(values: np.ndarray, radius: int, cap: np.ndarray | None = None) -> np.ndarray:
     """A smooth curve never below ``values`` (along the last axis): the running maximum
-    over ``radius`` frames either side, then its running mean over as many."""
+    over ``radius`` frames either side, then its running mean over as many.  With ``cap``
+    the running maximum is held at most there first (so the curve may go below ``values``
+    near it)."""
     if radius < 1:
-        return values
+        return values if cap is None else np.minimum(values, cap)
     size = 2 * radius + 1
-    return uniform_filter1d(maximum_filter1d(values, size, axis=-1, mode="nearest"), size,
-                            axis=-1, mode="nearest")
+    peaks = maximum_filter1d(values, size, axis=-1, mode="nearest")
+    if cap is not None:
+        peaks = np.minimum(peaks, cap)
+    return uniform_filter1d(peaks, size, axis=-1, mode="nearest")
 
 
 def _envelope_below(values: np.ndarray, radius: int) -> np.ndarray:
@@ -257,23 +271,33 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     # No foot point below the floor, wherever the shift left one.
     lowest = heights.min(axis=-1) + offsets[..., feet.up]
     offsets[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
-    # A foot stepping (travelling while the body stands on a foot somewhere in the motion)
-    # clears the floor; it is lifted ahead of its take-off and lowered smoothly before it
-    # lands.  That holds for a foot that never stands too: a blend of clips stepping at
-    # different times drags it fast along the floor between places it never rests at.  In a
-    # motion where no foot ever stands nothing is lifted: it glides, and the measures say so.
+    # A free foot that travels over the floor faster than a contact starts clears it: lifted
+    # ahead of its take-off and lowered smoothly before it lands.  Its speed is the one it
+    # has once shifted (a foot released from a hold catches up with its own path, faster
+    # than it went), and that holds where no foot ever stands too: a reconstruction gliding
+    # both feet along the floor skated 2.2 m/s near it otherwise (issue 22 §1).
     lowest = heights.min(axis=-1) + offsets[..., feet.up]
-    stepping = (~planted & (_touching_speed(feet, heights, fps) > RELEASE_SPEED)
-                & planted.any())
-    offsets[..., feet.up] += _envelope_above(
-        np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)
+    shifted = feet.points + offsets[:, :, None]
+    shifted_speed = _touching_speed(feet, heights + offsets[:, :, None, feet.up], fps, shifted)
+    stepping = ~planted & (shifted_speed > CONTACT_SPEED)
+    if given is not None:
+        stepping &= ~given.T
+    # Where the source touches the floor the foot does too: the lift ahead of a take-off
+    # spans 2 * BLEND_SECONDS and lifted short contacts of retargeted CMU walks whole.  It is
+    # capped there before its running mean, which rounds the cap off.
+    touching = np.zeros_like(planted) if given is None else planted & given.T
+    lift = _envelope_above(np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend,
+                           cap=np.where(touching, np.maximum(0.0, TOUCH_LIFT - lowest), np.inf))
+    offsets[..., feet.up] += lift
 
     hips, knees, ankles = (feet.leg_points[:, :, k].transpose(1, 0, 2) for k in range(3))
     thigh = knees - hips                                              # (2, F, 3)
     shank = ankles - knees
     reach = (np.linalg.norm(thigh, axis=-1) + np.linalg.norm(shank, axis=-1)) * (1.0 - 1e-6)
-    # The body rises or sinks by what both feet share ...
-    body = _common_part(offsets[..., feet.up])
+    # The body rises or sinks by what both feet share, low-passed (the shared part kinks wherever the feet's shifts cross, and moving the root
+    # moves every joint: it raised the blends' mean jerk 67 -> 96 m/s^3 unsmoothed) ...
+    body = gaussian_filter1d(_common_part(offsets[..., feet.up]), BODY_SMOOTHING * fps,
+                             mode="nearest")
     # ... and sinks further where a leg could not reach its foot otherwise:
     # (r_up + s)^2 + |r_h|^2 <= reach^2.
     goals = ankles + offsets
