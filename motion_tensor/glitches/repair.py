@@ -126,6 +126,7 @@ class _Repair:
         self.skeleton = motion.skeleton
         self._axes = None
         self._point_bound = None
+        self._captured_point_steps = None
         self.limit = step_limit(motion.fps)
 
     @property
@@ -262,9 +263,17 @@ class _Repair:
         """Whether a joint or end site steps more than both twice the clip's 99th-percentile step
         and the clip's own largest step (issue 21 §2)."""
         if self._point_bound is None:
-            self._point_bound = np.maximum(2 * np.percentile(self._point_steps(self.motion.rotations), 99, axis=0),
-                                           self._point_steps(self.motion.rotations).max(axis=0))
+            captured = self.captured_point_steps
+            self._point_bound = np.maximum(2 * np.percentile(captured, 99, axis=0), captured.max(axis=0))
         return bool((self._point_steps(q) > self._point_bound + 1e-9).any())
+
+    @property
+    def captured_point_steps(self) -> np.ndarray:
+        """:meth:`_point_steps` of the captured clip, found once (a pass of the whole skeleton's
+        kinematics: issue 21's build time)."""
+        if self._captured_point_steps is None:
+            self._captured_point_steps = self._point_steps(self.motion.rotations)
+        return self._captured_point_steps
 
     def _point_steps(self, q: np.ndarray) -> np.ndarray:
         points = self.motion.copy(rotations=q).positions(end_sites=sorted(self.skeleton.end_sites))
@@ -335,7 +344,7 @@ class _Repair:
             return q
         raw_steps = _steps(original)
         bounds = np.maximum(np.maximum(2.0 * np.percentile(raw_steps[away], 99, axis=0), raw_steps), CHANGE)
-        raw_points = self._point_steps(self.motion.rotations)
+        raw_points = self.captured_point_steps
         point_bounds = np.maximum(2.0 * np.percentile(raw_points[away], 99, axis=0), raw_points) + 1e-9
 
         def excess(rotations):   # (steps of the limb's points over their bound, of its joints over theirs)
@@ -385,7 +394,7 @@ class _Repair:
         """
         skeleton = self.skeleton
         ends = sorted(skeleton.end_sites)
-        steps = self._point_steps(self.motion.rotations)
+        steps = self.captured_point_steps
         glitched = np.zeros(steps.shape, bool)
         for span in spans:
             below = subtree(skeleton, span.joint)
@@ -436,12 +445,12 @@ class _Repair:
                 return make_continuous(q, axis=0)
             frame, column = todo[0]
             tried.add((frame, column))
+            move = self._point_steps(q)[frame, column]   # q changes only when a bridge is kept, then the loop ends
             for joint in movers(column):
                 steps = _angle(q[1:, joint], q[:-1, joint])
                 eligible = np.zeros(len(steps), bool)
                 eligible[frame] = True
                 # The joint's step scaled down to what keeps the point within its bound.
-                move = self._point_steps(q)[frame, column]
                 bound = np.full(len(steps), max(float(steps[frame]) * bounds[column] / move, CHANGE))
                 bridged = _bridged(q[:, joint], eligible, near, bound,
                                    lambda a, b, t, joint=joint: dof_interpolate(skeleton, joint, a, b, t))
@@ -480,8 +489,8 @@ def repair_glitches(motion: Motion) -> Motion:
     if not spans:
         return motion
     repaired, done, failed = [], [], set()
-    for _ in range(4 * len(spans) + 4):
-        todo = [s for s in repair.spans(q) if (s.joint, s.start, s.stop) not in failed]
+    for _ in range(4 * len(spans) + 4):   # spans: q's glitches (found once per q: issue 21's build time)
+        todo = [s for s in spans if (s.joint, s.start, s.stop) not in failed]
         if not todo:
             break
         span = min(todo, key=lambda s: (s.joint, s.start))
@@ -490,10 +499,11 @@ def repair_glitches(motion: Motion) -> Motion:
             # Where keeping the limb's hinges on their axes makes its points jump (the capture twisted
             # the forearm too: HDM_tr_rotateArmsBothBackward1Reps_016), the smooth repair wins.
             trial = repair.repaired(q, span, respect_dofs=False)
-        if any((s.joint, s.start, s.stop) == (span.joint, span.start, span.stop) for s in repair.spans(trial)):
+        trial_spans = repair.spans(trial)
+        if any((s.joint, s.start, s.stop) == (span.joint, span.start, span.stop) for s in trial_spans):
             failed.add((span.joint, span.start, span.stop))
             continue
-        q = trial
+        q, spans = trial, trial_spans
         repaired.append(span.record(skeleton))
         done.append(span)
     q = repair.settle_points(repair.settle(repair.smooth_transitions(q, done), done), done)
