@@ -27,10 +27,18 @@ BENT = 10.0
 
 
 def dof_axes(skeleton: Skeleton, joint: int) -> np.ndarray:
-    """The local axes ``(n, 3)`` of ``joint``'s rotation channels, in channel order."""
-    channels = skeleton.rotation_channels(joint)
-    return np.array([quat_apply(skeleton.axis_rotations[joint], np.eye(3)["XYZ".index(c[0])])
-                     for c in channels]).reshape(len(channels), 3)
+    """The local axes ``(n, 3)`` of ``joint``'s rotation channels, in channel order (read-only).
+
+    Kept on the skeleton, as its kinematic plans are: the repairs and the twist alignment ask for
+    them once per trial (issue 21's build time)."""
+    found = skeleton.__dict__.setdefault("_dof_axes", {})
+    if joint not in found:
+        channels = skeleton.rotation_channels(joint)
+        axes = np.array([quat_apply(skeleton.axis_rotations[joint], np.eye(3)["XYZ".index(c[0])])
+                         for c in channels]).reshape(len(channels), 3)
+        axes.setflags(write=False)
+        found[joint] = axes
+    return found[joint]
 
 
 def constrained_joints(skeleton: Skeleton) -> list[int]:
