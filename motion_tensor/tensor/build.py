@@ -56,9 +56,10 @@ def _named_features(features) -> bool:
 
 
 def _paper_alignment(motions: list[Motion], reference: int, features, group_size: int | None | str,
-                     groups: list[int] | None) -> tuple[list[Motion], dict[int, int]]:
+                     groups: list[int] | None) -> tuple[list[Motion], dict[int, int], list[Motion]]:
     """The paper's preprocessing up to the warping (§4.2): filter, time-warp to the reference (each of
-    ``groups`` to its own), root-normalise; and ``{group: its reference's index}`` (None: the one group).
+    ``groups`` to its own), root-normalise; ``{group: its reference's index}`` (None: the one group);
+    and the filtered clips (the tensor keeps its references so).
 
     The steps of :func:`motion_tensor.preprocess.preprocess` in its order,
     run on the whole set so the reference is filtered once.
@@ -68,7 +69,7 @@ def _paper_alignment(motions: list[Motion], reference: int, features, group_size
     references = {None: reference} if groups is None else group_references(filtered, groups, reference)
     return [normalize_root(m) for m in align_motions(filtered, reference=references if groups else reference,
                                                      features=features, group_size=group_size,
-                                                     groups=groups)], references
+                                                     groups=groups)], references, filtered
 
 
 def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "style", "repetition"),
@@ -203,7 +204,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     groups = reference_groups(motions, "style", references) \
         if align == "dtw" and ("style" in modes or references == "per_style") else None
     if align == "dtw":
-        warped, group_refs = _paper_alignment(motions, reference_index, features, group_size, groups)
+        warped, group_refs, filtered = _paper_alignment(motions, reference_index, features, group_size, groups)
     elif align is None:
         warped = motions
     elif callable(align):
@@ -252,12 +253,12 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
             warp_times[(slice(None),) + tuple(cell)] = warp_times[(slice(None),) + source]
     group_references = {}
     if groups is not None:
-        group_references = {motions[i].name: orientation_filter(motions[i]) for i in group_refs.values()}
+        group_references = {motions[i].name: filtered[i] for i in group_refs.values()}
         reference_info["references"] = _reference_groups_facts(motions, groups, group_refs)
     return MotionTensor(data, modes, labels, skeletons, cell_skeleton, representation, layout,
                         fps=aligned[reference_index].fps, observed=observed, reference=reference_info,
                         names=names, warp_times=warp_times,
-                        reference_motion=orientation_filter(ref) if align == "dtw" else None,
+                        reference_motion=filtered[reference_index] if align == "dtw" else None,
                         group_references=group_references, preparation=preparation)
 
 
