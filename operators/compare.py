@@ -6,7 +6,7 @@ Each ``execute`` runs :mod:`.work.compare` (imported when it runs).
 import bpy
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from .scene_change import BLEND_RELATIVE, MATCH_SCENE_TIMING, OpensFileBrowser, SceneChange, run_change
+from .scene_change import BLEND_RELATIVE, MATCH_SCENE_TIMING, OpensFileBrowser, run_change
 from .state import NeedsModel
 
 
@@ -38,10 +38,7 @@ class MOTION_TENSOR_OT_clear_comparison(bpy.types.Operator):
 
     def execute(self, context):
         from .work import compare
-        with SceneChange(self, context, "Cannot clear the comparison") as change:
-            compare.clear_comparison(context.scene)
-            self.report({'INFO'}, "Removed the comparison")
-        return change.result
+        return run_change(self, context, "Cannot clear the comparison", compare.clear)
 
 
 class MOTION_TENSOR_OT_render_comparison(NeedsModel, OpensFileBrowser, bpy.types.Operator):

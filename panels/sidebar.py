@@ -53,6 +53,14 @@ def _has_model(context) -> bool:
     return has_model(context.scene) and not unreadable_reason(context.scene)
 
 
+class _ModelPanel(_MotionTensorPanel):
+    """A panel shown once the scene holds a model it can read."""
+
+    @classmethod
+    def poll(cls, context):
+        return _has_model(context)
+
+
 class VIEW3D_PT_motion_tensor_clips(_MotionTensorPanel, bpy.types.Panel):
     bl_label = "Clips"
 
@@ -123,12 +131,8 @@ def _mode_columns(layout, items):
         yield columns[item.mode], item
 
 
-class VIEW3D_PT_motion_tensor_synthesis(_MotionTensorPanel, bpy.types.Panel):
+class VIEW3D_PT_motion_tensor_synthesis(_ModelPanel, bpy.types.Panel):
     bl_label = "Synthesis"
-
-    @classmethod
-    def poll(cls, context):
-        return _has_model(context)
 
     def draw(self, context):
         settings = context.scene.motion_tensor
@@ -181,13 +185,9 @@ def _draw_estimated_error(layout, settings, extrapolated: list[str]) -> None:
         box.label(text=f"(leave-one-out; the target's {CONFIDENCE_PROPERTY} curve)")
 
 
-class VIEW3D_PT_motion_tensor_analysis(_MotionTensorPanel, bpy.types.Panel):
+class VIEW3D_PT_motion_tensor_analysis(_ModelPanel, bpy.types.Panel):
     bl_label = "Analysis"
     bl_options = {'DEFAULT_CLOSED'}
-
-    @classmethod
-    def poll(cls, context):
-        return _has_model(context)
 
     def draw(self, context):
         settings = context.scene.motion_tensor
@@ -207,13 +207,9 @@ class VIEW3D_PT_motion_tensor_analysis(_MotionTensorPanel, bpy.types.Panel):
             row.prop(item, "weight", text=item.label, slider=True)
 
 
-class VIEW3D_PT_motion_tensor_compare(_MotionTensorPanel, bpy.types.Panel):
+class VIEW3D_PT_motion_tensor_compare(_ModelPanel, bpy.types.Panel):
     bl_label = "Compare"
     bl_options = {'DEFAULT_CLOSED'}
-
-    @classmethod
-    def poll(cls, context):
-        return _has_model(context)
 
     def draw(self, context):
         settings = context.scene.motion_tensor

@@ -118,6 +118,12 @@ def show_comparison(operator, context, clip, ranks: dict, original_side: str | N
     return objects, error
 
 
+def clear(operator, context) -> None:
+    """Clear Comparison: :func:`clear_comparison`, reported."""
+    clear_comparison(context.scene)
+    operator.report({'INFO'}, "Removed the comparison")
+
+
 def clear_comparison(scene) -> None:
     """Remove what Compare made: the compared armatures with their boxes, Actions and captions, their
     materials when nothing else uses them, and the comparison's values."""
