@@ -38,9 +38,10 @@ add at most 2 deg/frame of p99 pop (actor mm/tr 8.1 -> 12.2 before, 8.8 now); wh
 reconstructions (toe speed, some pop) and the jog alone on one reference (toe speed).  Since free
 feet are lifted by the speed they have once shifted (also where no foot ever stands), contacts are
 held from where the foot settled and the root's shared rise is low-passed: grab/deposit 102 of 104,
-hop/jog as stored 75 -> 78, at their timing 80 -> 81 of 82; what fails is reconstructions' pop
-(the ankle keeping its world orientation under a moving knee); the blends' mean jerk 67 -> 70 m/s^3
-(96 before).
+hop/jog as stored 75 -> 78, at their timing 80 -> 81 of 82; the blends' mean jerk 67 -> 70 m/s^3
+(96 before).  With the feet's vertical shifts low-passed (1/30 s): grab/deposit 102, hop/jog 81
+and 81 of 82; what fails is reconstructions' pop (the ankle keeping its world orientation under
+a knee that turns faster than before) and one hop reconstruction's toe speed at its timing.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

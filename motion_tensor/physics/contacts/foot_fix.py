@@ -15,7 +15,7 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
                      _with_ancestors)
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
-           "KNEE_SMOOTHING", "BODY_SMOOTHING", "TOUCH_LIFT", "fix_foot_skate"]
+           "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING", "TOUCH_LIFT", "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -44,6 +44,9 @@ SOFT_REACH = 0.9
 #: there a foot's goal turns fast (the body settling, a foot released while it takes off) and
 #: the two-bone solution follows it frame by frame, popping the knee on top of its own motion.
 KNEE_SMOOTHING = 1.0 / 30.0
+
+#: The feet's vertical shifts are low-passed over this long (s, the Gaussian's sigma).
+HEIGHT_SMOOTHING = 1.0 / 30.0
 
 #: The root's rise or sinking by what both feet share is low-passed over this long (s, the
 #: Gaussian's sigma).
@@ -289,6 +292,13 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     lift = _envelope_above(np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend,
                            cap=np.where(touching, np.maximum(0.0, TOUCH_LIFT - lowest), np.inf))
     offsets[..., feet.up] += lift
+    # The feet's rise and fall low-passed (the running maxima and means above kink, and a
+    # short contact between lifts dropped its foot 4 cm in a frame, popping the knee 20
+    # deg/frame), then again never below the floor.
+    offsets[..., feet.up] = gaussian_filter1d(offsets[..., feet.up], HEIGHT_SMOOTHING * fps,
+                                              axis=-1, mode="nearest")
+    lowest = heights.min(axis=-1) + offsets[..., feet.up]
+    offsets[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
 
     hips, knees, ankles = (feet.leg_points[:, :, k].transpose(1, 0, 2) for k in range(3))
     thigh = knees - hips                                              # (2, F, 3)
