@@ -29,15 +29,18 @@ SIDE = {
     "middle1": ("hand", (0.09, 0.0, 0.0)),
 }
 
-# Names per convention; "{s}" is the side as the convention spells it.
+# The BVH-style names of Mixamo's and many exporters' rigs; "{s}" is the side as a convention spells it.
+_GENERIC = {
+    "pelvis": "Hips", "spine": "Spine", "chest": "Chest", "neck": "Neck", "head": "Head",
+    "thigh": "{s}UpLeg", "shin": "{s}Leg", "foot": "{s}Foot", "toe": "{s}ToeBase",
+    "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm",
+    "hand": "{s}Hand", "middle1": "{s}HandMiddle1"}
+
+# Names per convention: the side spellings and the name of each role.
 CONVENTIONS = {
-    "mixamo": ({"L": "Left", "R": "Right"}, {
-        "pelvis": "mixamorig:Hips", "spine": "mixamorig:Spine", "chest": "mixamorig:Spine2",
-        "neck": "mixamorig:Neck", "head": "mixamorig:Head", "thigh": "mixamorig:{s}UpLeg",
-        "shin": "mixamorig:{s}Leg", "foot": "mixamorig:{s}Foot", "toe": "mixamorig:{s}ToeBase",
-        "clavicle": "mixamorig:{s}Shoulder", "upper_arm": "mixamorig:{s}Arm",
-        "forearm": "mixamorig:{s}ForeArm", "hand": "mixamorig:{s}Hand",
-        "middle1": "mixamorig:{s}HandMiddle1"}),
+    # Mixamo's are the generic names behind its prefix, its upper chest being Spine2
+    "mixamo": ({"L": "Left", "R": "Right"},
+               {role: "mixamorig:" + name for role, name in {**_GENERIC, "chest": "Spine2"}.items()}),
     "unreal": ({"L": "l", "R": "r"}, {
         "pelvis": "pelvis", "spine": "spine_01", "chest": "spine_03", "neck": "neck_01",
         "head": "head", "thigh": "thigh_{s}", "shin": "calf_{s}", "foot": "foot_{s}",
@@ -56,11 +59,7 @@ CONVENTIONS = {
         "shin": "DEF-shin.{s}", "foot": "DEF-foot.{s}", "toe": "DEF-toe.{s}",
         "clavicle": "DEF-shoulder.{s}", "upper_arm": "DEF-upper_arm.{s}",
         "forearm": "DEF-forearm.{s}", "hand": "DEF-hand.{s}", "middle1": "DEF-f_middle.01.{s}"}),
-    "generic": ({"L": "Left", "R": "Right"}, {
-        "pelvis": "Hips", "spine": "Spine", "chest": "Chest", "neck": "Neck", "head": "Head",
-        "thigh": "{s}UpLeg", "shin": "{s}Leg", "foot": "{s}Foot", "toe": "{s}ToeBase",
-        "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm",
-        "hand": "{s}Hand", "middle1": "{s}HandMiddle1"}),
+    "generic": ({"L": "Left", "R": "Right"}, _GENERIC),
     "asf": ({"L": "l", "R": "r"}, {
         "pelvis": "root", "spine": "lowerback", "chest": "thorax", "neck": "lowerneck",
         "head": "head", "thigh": "{s}femur", "shin": "{s}tibia", "foot": "{s}foot",
