@@ -136,6 +136,24 @@ def test_feet_sliding_apart_are_held_by_ik_on_the_legs_only():
         assert np.allclose(quat_angle(before, after), 0.0, atol=1e-7)
 
 
+def test_feet_gliding_over_the_floor_where_no_foot_ever_stands_are_lifted_clear_smoothly():
+    # The pelvis drifts at 0.45 m/s: both feet glide along the floor, too fast for a contact
+    # to start (a truncated reconstruction's feet do this), and were left gliding.
+    motion = standing(120, drift=0.45)
+    assert not foot_contacts(motion).any()
+    before = motion_quality(motion)
+    assert before.toe_speed_low == pytest.approx(0.45, rel=1e-3)
+    fixed = fix_foot_skate(motion)
+    after = motion_quality(fixed)
+    # By the measure without contacts: no toe travels near the floor any more ...
+    assert after.toe_speed_low is None or after.toe_speed_low < 0.1 * before.toe_speed_low
+    assert after.min_toe_height > 0.0
+    # ... lifted smoothly, the body keeping its path across the floor.
+    assert after.p99_pop <= before.p99_pop + 0.5
+    assert np.allclose(fixed.root_translation[:, [0, 2]], motion.root_translation[:, [0, 2]],
+                       atol=1e-9)
+
+
 def test_fix_of_feet_standing_still_on_the_floor_changes_nothing():
     motion = standing(60)
     fixed = fix_foot_skate(motion, np.zeros((60, 2), dtype=bool))
@@ -205,6 +223,29 @@ def test_model_blends_stand_by_independent_measures_after_the_fix(grab_model):
     assert max(q.toe_speed_low for q in after) <= 1.2 * source
     assert min(q.min_toe_height for q in after) >= -0.01
     assert max(_knees_off_hinge(fix_foot_skate(m)) for m in blends) <= 1.0
+    # The root rising and sinking with both feet moves every joint: unsmoothed it raised the
+    # blends' mean jerk 67 -> 96 m/s^3.
+    assert (np.mean([q.mean_jerk for q in after])
+            <= 1.1 * np.mean([q.mean_jerk for q in before]))
+
+
+def test_truncated_reconstructions_stand_after_the_fix(grab_model):
+    # Truncated, a cell's feet glide along the floor at 0.3-0.8 m/s between its contacts
+    # (too fast for a contact to start) and its released feet catch up with their path
+    # faster than they went: toe speed near the floor stayed 0.29 m/s at ranks 12/16
+    # (limit 0.14).  Measured without the fix's contacts.
+    from motion_tensor.preprocess import resample
+    clips, model = grab_model
+    source = np.median([q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0))
+                                                  for c in clips) if q.toe_speed_low is not None])
+    truncated = model.truncate({"frame": 12, "dof": 16})
+    cells = list(model.tensor.cells())
+    motions = [truncated.reconstruct(cell) for cell in cells]
+    after = [motion_quality(fix_foot_skate(m)) for m in motions]
+    assert max(q.toe_speed_low for q in after if q.toe_speed_low is not None) <= 1.2 * source
+    assert min(q.min_toe_height for q in after) >= -0.01
+    # A standing motion keeps standing: its feet are held on the floor, not lifted off it.
+    assert all(q.toe_speed_low is not None for q in after)
 
 
 def _knees_off_hinge(motion: Motion) -> float:
