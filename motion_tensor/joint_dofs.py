@@ -18,7 +18,7 @@ from .rotations import euler_to_quat, quat_apply, quat_conjugate, quat_multiply,
 from .skeleton import Skeleton
 
 __all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle", "dof_interpolate",
-           "hinges_reversed", "BENT"]
+           "hinges_reversed", "bending_hinges", "BENT"]
 
 #: Degrees about its axis from which a 1-DOF joint counts as bent one way: within it a joint may
 #: read either sign (elbows and fingers hyperextend by up to ~10°; HDM05 elbows pass -1° when they
@@ -98,9 +98,7 @@ def hinges_reversed(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray
     A turn that does that is not a calibration nor a repair: the capture's hinge is the body's.
     """
     reversed_joints = []
-    for joint in joints:
-        if len(skeleton.rotation_channels(joint)) != 1 or not _bends(skeleton, joint):
-            continue
+    for joint in bending_hinges(skeleton, joints):
         before, after = hinge_angle(skeleton, joint, old[:, joint]), hinge_angle(skeleton, joint, new[:, joint])
         bent = np.abs(before) > BENT
         if bent.any() and np.mean(np.sign(after[bent]) != np.sign(before[bent])) > 0.5:
@@ -108,13 +106,19 @@ def hinges_reversed(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray
     return reversed_joints
 
 
-def _bends(skeleton: Skeleton, joint: int) -> bool:
-    """Whether a 1-DOF joint's axis is across its bone (a knee, an elbow: it bends the limb) rather than
-    along it (HDM05's wrists, which twist the forearm: either sign is a pose)."""
-    children = skeleton.children(joint)
-    bone = skeleton.offsets[children].mean(axis=0) if children else skeleton.end_sites.get(joint, np.zeros(3))
-    length = np.linalg.norm(bone)
-    return bool(length > 0 and abs(dof_axes(skeleton, joint)[0] @ bone) < np.cos(np.radians(45.0)) * length)
+def bending_hinges(skeleton: Skeleton, joints) -> list[int]:
+    """The 1-DOF ``joints`` whose axis is across their bone (knees, elbows, fingers: they bend the
+    limb) rather than along it (HDM05's wrists, which twist the forearm: either sign is a pose)."""
+    out = []
+    for joint in joints:
+        if len(skeleton.rotation_channels(joint)) != 1:
+            continue
+        children = skeleton.children(joint)
+        bone = skeleton.offsets[children].mean(axis=0) if children else skeleton.end_sites.get(joint, np.zeros(3))
+        length = np.linalg.norm(bone)
+        if length > 0 and abs(dof_axes(skeleton, joint)[0] @ bone) < np.cos(np.radians(45.0)) * length:
+            out.append(int(joint))
+    return out
 
 
 def subtree(skeleton: Skeleton, joint: int) -> list[int]:

@@ -18,9 +18,7 @@ def _classes(mocap_dir, *classes):
             if m.labels["repetition"] <= 3]
 
 
-# hop + throwBasketball holds too but for HDM_mm_throwBasketball_011, whose rhumerus flip is repaired
-# the smooth way (rradius 19.6° off): keeping the elbow on its hinge there makes the fingers jump 11 cm.
-@pytest.mark.parametrize("classes", [("grabHighR", "depositFloorR")])
+@pytest.mark.parametrize("classes", [("grabHighR", "depositFloorR"), ("hopBothLegs1hops", "throwBasketball")])
 def test_cells_and_blends_keep_the_1dof_joints_on_their_hinges(mocap_dir, classes):
     clips = _classes(mocap_dir, *classes)
     assert max(motion_quality(m).hinge_off_axis for m in clips) < 1e-3
@@ -33,7 +31,8 @@ def test_cells_and_blends_keep_the_1dof_joints_on_their_hinges(mocap_dir, classe
                 for a, b in itertools.combinations(labels[mode], 2)]
     off = {str(w): motion_quality(model.synthesize(w)).hinge_off_axis for w in weights}
     worst = max(off, key=off.get)
-    # main had tr's depositFloorR cells 23-26° and tr's hopBothLegs1hops cells 62° off
+    # main had tr's depositFloorR cells 23-26° and tr's hopBothLegs1hops cells 62° off, then
+    # HDM_mm_throwBasketball_011's 20.8° (its rhumerus flip repaired off the elbow's hinge)
     assert off[worst] <= HINGE_LIMIT, (worst, off[worst])
 
 

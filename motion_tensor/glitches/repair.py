@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..joint_dofs import dof_interpolate, dof_violation, hinge_angle, subtree
+from ..joint_dofs import BENT, bending_hinges, dof_interpolate, dof_violation, hinge_angle, subtree
 from ..rotations import (axis_angle_quat, make_continuous, quat_conjugate, quat_multiply,
                          quat_slerp, swing_twist, twist_angle)
 from ..skeleton import Motion, Skeleton
@@ -210,16 +210,77 @@ class _Repair:
         limb on its axis and inside the range the rest of the clip shows, then the smoother.
         """
         plans = [self._repaired(q, span, half_turn=False, respect_dofs=respect_dofs)]
-        if respect_dofs and span.about_bone and span.size >= FLIP_SIZE and not span.spike:
+        flip_about_bone = span.about_bone and span.size >= FLIP_SIZE and not span.spike
+        if respect_dofs and flip_about_bone:
             plans.append(self._repaired(q, span, half_turn=True, respect_dofs=True))
-        return min(plans, key=lambda trial: self._plan_score(q, trial, span))
+        best = min(plans, key=lambda trial: self._plan_score(q, trial, span))
+        score = self._plan_score(q, best, span)
+        if flip_about_bone and (score[1] or self._bent_back(q, best, span)):
+            # the way of taking the twist out bends a hinge of the limb backwards or off its axis
+            spread = self._spread(q, span)
+            spread_score = self._plan_score(q, spread, span)
+            if not any(other.joint == span.joint for other in self.spans(spread)) and not spread_score[0] \
+                    and not spread_score[1] and not self._bent_back(q, spread, span):
+                best = spread
+        return best
+
+    def _bent_back(self, before: np.ndarray, after: np.ndarray, span: _Span) -> bool:
+        """Whether ``after`` bends a knee or an elbow of ``span``'s limb, inside the glitch, the other
+        way than the rest of the clip bends it (:func:`hinges_reversed`, against the sign the clip
+        holds it at outside the glitch: inside, the capture may have it backwards, as
+        HDM_bk_depositFloorR_007's knee at -153° under its flipped thigh)."""
+        outside = np.ones(len(before), bool)
+        outside[span.start:span.stop] = False
+        inside = after[span.start:span.stop]
+        for joint in bending_hinges(self.skeleton, subtree(self.skeleton, span.joint)):
+            rest, now = (hinge_angle(self.skeleton, joint, q) for q in (before[outside, joint], inside[:, joint]))
+            rest, now = rest[np.abs(rest) > BENT], now[np.abs(now) > BENT]
+            if len(rest) and len(now) and np.mean(np.sign(now) != np.sign(np.median(rest))) > 0.5:
+                return True
+        return False
+
+    def _spread(self, q: np.ndarray, span: _Span) -> np.ndarray:
+        """``q`` with the limb's fast steps into and out of ``span`` spread over the frames around
+        them, its captured poses kept on either side: a twist that moves between the upper arm and
+        the forearm while the elbow passes straight.
+
+        HDM_mm_throwBasketball_011's capture straightens the elbow at 350 (24°, 20°, -1°, 15°, 27°)
+        and hands 168° of twist from the forearm to the upper arm in those two frames: the same
+        hand, too fast.  Taking the twist out keeps the hand only with the elbow bent backwards
+        (-30°) or off its hinge (20°) for the rest of the clip; spread over the frames next to it,
+        each joint of the limb interpolated in its DOF space (:func:`dof_interpolate`) between the
+        poses the capture holds there, the elbow stays bent forwards on its hinge.  The window
+        widens a frame on each side until no joint of the limb steps over half the limit (what
+        counts as fast) and no point over its bound, at most :data:`MAX_BRIDGE` steps.
+        """
+        joints = subtree(self.skeleton, span.joint)
+        bounds = self.point_bounds([span]) + 1e-9
+        q = q.copy()
+        for run in (span.entry, span.exit):
+            if run is None:
+                continue
+            first, count = run
+            best = None
+            for widen in range(1, MAX_BRIDGE // 2 + 1):
+                lo, hi = max(first - widen, 0), min(first + count + widen, len(q) - 1)
+                trial = q.copy()
+                t = (np.arange(lo, hi + 1) - lo) / (hi - lo)
+                for j in joints:
+                    trial[lo:hi + 1, j] = dof_interpolate(self.skeleton, j, q[lo, j], q[hi, j], t)
+                fast = max(_max_step(trial[:, j], lo - 1, hi + 1) for j in joints)
+                jumps = int((self._point_steps(trial)[max(lo - 1, 0):hi + 1] > bounds).sum())
+                if best is None or (jumps, fast) < best[:2]:
+                    best = (jumps, fast, trial)
+                if fast <= self.limit / 2 and not jumps:
+                    break
+            q = best[2]
+        return make_continuous(q, axis=0)
 
     def _plan_score(self, before: np.ndarray, after: np.ndarray, span: _Span) -> tuple[bool, bool, int, bool]:
         """(a joint of the limb steps over the limit, a 1-DOF joint of it leaves its axis, the
         largest step of the limb's points in mm, a hinge of it leaves the clip's range) where the
-        glitch goes in and out.  The points' steps come before the range: an elbow that the
-        capture straightened through (HDM_mm_throwBasketball_011, at 348) is on the other branch
-        of the hinge, and keeping the hand where the markers put it is the nearer repair."""
+        glitch goes in and out.  The points' steps come before the range: keeping the hand where
+        the markers put it is the nearer repair."""
         joints = subtree(self.skeleton, span.joint)
         lo, hi = max(span.start - 1 - MAX_SPREAD, 0), min(span.stop + MAX_SPREAD, len(after) - 1)
         steps = max(_max_step(after[:, j], lo, hi) for j in joints)

@@ -228,15 +228,32 @@ def test_the_bd_dg_wrist_no_longer_spins_in_a_blend(mocap_dir):
     assert step_limit(30.0) == 150.0
 
 
-def test_a_flipped_upper_arm_is_repaired_with_the_elbow_on_its_hinge(hdm05):
+def test_a_flipped_upper_arm_is_repaired_with_the_elbow_on_its_hinge_and_bent_forwards(hdm05):
     from motion_tensor import motion_quality
-    # main left rradius 9-20° off its hinge in these (the source is on it to 1e-6°); mm_011 and
-    # tr_throwBasketball_014 are still repaired the smooth way, off the hinge (their fingers would jump)
-    for name in ("HDM_mm_throwBasketball_010_120", "HDM_tr_rotateArmsBothBackward1Reps_014_120",
-                 "HDM_bk_depositFloorR_007_120"):
+    # main left rradius 9-20° off its hinge (the source is on it to 1e-6°) or bent backwards: mm_011
+    # 20.8° off and -77.9°, mm_010 -74.3°, tr's rotateArms 15 and 16 -34° (their captures: >= -3.2°)
+    for name in ("HDM_mm_throwBasketball_010_120", "HDM_mm_throwBasketball_011_120",
+                 "HDM_tr_rotateArmsBothBackward1Reps_014_120", "HDM_tr_rotateArmsBothBackward1Reps_015_120",
+                 "HDM_tr_rotateArmsBothBackward1Reps_016_120", "HDM_bk_depositFloorR_007_120"):
         clip = hdm05[name]
         assert motion_quality(clip).hinge_off_axis < 1e-3
-        assert motion_quality(repair_glitches(clip)).hinge_off_axis <= 1.0, name
+        repaired = motion_quality(repair_glitches(clip))
+        assert repaired.hinge_off_axis <= 1.0, name
+        if "depositFloorR" not in name:    # bk's knee is bent -153° back inside its rfemur flip as captured
+            assert repaired.min_hinge_flexion >= min(motion_quality(clip).min_hinge_flexion, 0.0) - 1.0, name
+
+
+def test_a_twist_handed_between_upper_arm_and_forearm_at_a_straight_elbow_is_spread_not_undone(hdm05):
+    # mm_011's capture straightens the elbow at 350 and moves 168° of twist from the forearm to the upper
+    # arm in two frames, to the clip's end: undone, the elbow keeps the hand only bent backwards
+    clip = hdm05["HDM_mm_throwBasketball_011_120"]
+    from motion_tensor.joint_dofs import hinge_angle
+    elbow = clip.skeleton.index("rradius")
+    repaired = repair_glitches(clip)
+    assert find_glitches(repaired) == []
+    assert _continuous_steps(repaired)[340:365].max() <= step_limit(clip.fps) / 2
+    assert np.all(hinge_angle(clip.skeleton, elbow, repaired.rotations[344:362, elbow]) > 10.0)   # raw: -1° at 350
+    np.testing.assert_allclose(repaired.rotations[362:], clip.rotations[362:], atol=1e-12)
 
 
 def _outside_glitch_bound(clip, glitches, reach=10):
