@@ -24,6 +24,10 @@ Targets:
   the scene's rate), the median of a slider sweep <= 8 ms without a retarget target, <= 15 ms with
   the metarig (Fix Feet on), <= 50 ms with a generated Rigify rig (its DEF bones follow), each split
   stop by stop; Retarget of the blend onto the generated rig <= 1.0 s (``--sliders`` runs only this).
+* issue 25 §5: the slider path from the property's update callback to the keyed Actions in about
+  half the distinct functions it called before the house (59), no call climbing back up a layer
+  (``--calls`` prints the count per retarget target, ``--calls --verbose`` the functions; a count,
+  not a time, so the same on every machine).
 
 Peers measured in the same run: for the slider, writing the same motion
 into a new Action (the bridge's full path) and keying it with Blender's
@@ -81,16 +85,14 @@ STOPS = [
     ("motion_tensor.tensor.model", "MotionModel.synthesize", "synthesis"),
     ("motion_tensor.tensor.model", "blended_timing", "timing blend"),
     ("motion_tensor.tensor.model", "retime", "timing blend"),
-    ("operators.work.synthesis", "at_scene_rate", "scene-rate resampling"),
+    ("operators.work.synthesis", "at_rate", "scene-rate resampling"),
     ("operators.work.synthesis", "source_frames", "source frames"),
     ("operators.work.synthesis", "overwrite_action_values", "key writing"),
     ("operators.work.synthesis", "write_action", "key writing"),
-    ("operators.work.synthesis", "_show_estimated_error", "estimated error"),
+    ("operators.work.synthesis", "show_estimated_error", "estimated error"),
     ("operators.work.synthesis", "show_quality", "quality line"),
     ("operators.retarget.transfer", "synthesis_contacts", "contacts"),
-    ("operators.retarget.transfer", "target_skeleton", "bone map, rig skeleton"),
-    ("operators.retarget.transfer", "map_for", "bone map, rig skeleton"),
-    ("operators.retarget.transfer", "store_map", "bone map, rig skeleton"),
+    ("operators.retarget.transfer", "_live_rig", "bone map, rig skeleton"),
     ("operators.retarget.transfer", "retarget", "retarget"),
     ("operators.retarget.transfer", "find_floor", "feet"),
     ("operators.retarget.transfer", "floor_on_target", "feet"),
@@ -240,13 +242,14 @@ def bench_slider(package, n_frames: int) -> float:
     def move_slider():
         slider.weight = next(values)
 
-    show_estimate = synthesis._show_estimated_error
+    show_estimate = synthesis.show_estimated_error
     estimate_times = []
 
     def timed_estimate(*args):
         start = time.perf_counter()
-        show_estimate(*args)
+        curve = show_estimate(*args)
         estimate_times.append(time.perf_counter() - start)
+        return curve
 
     show_quality = synthesis.show_quality
     quality_times, quality_cpu = [], []
@@ -257,18 +260,18 @@ def bench_slider(package, n_frames: int) -> float:
         quality_times.append(time.perf_counter() - start)
         quality_cpu.append(time.process_time() - start_cpu)
 
-    synthesis._show_estimated_error = timed_estimate
+    synthesis.show_estimated_error = timed_estimate
     synthesis.show_quality = timed_quality
     try:
         median, worst, cpu = median_time(move_slider, 100)  # the warm-up truncates and caches the model
     finally:
-        synthesis._show_estimated_error = show_estimate
+        synthesis.show_estimated_error = show_estimate
         synthesis.show_quality = show_quality
     estimate = float(np.median(estimate_times[1:]))
     quality, quality_cpu = float(np.median(quality_times[1:])), float(np.median(quality_cpu[1:]))
-    settings.clips_quality_of = ""  # measured again
+    measured_for = settings.clips_quality_of
     start = time.perf_counter()
-    synthesis.clips_quality(scene)
+    synthesis.clips_quality(scene, measured_for)  # measured again
     clips_quality = time.perf_counter() - start
     assert target.animation_data.action == live_action, "the slider replaced the Action instead of rewriting it"
     model = store.working_model(scene)
@@ -400,26 +403,33 @@ def rig_directions(rig, bones, frames) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def bench_sliders_on_real_rigs(package) -> bool:
-    """Issue 27: slider sweeps without a retarget target, with the metarig and a generated Rigify rig,
-    stop by stop; Retarget of the blend onto the generated rig beside evaluating the rig per frame."""
+def real_rigs_scene(package):
+    """The tests' model built, Live on at an even style blend, Rigify's human metarig and a rig generated
+    from it: ``(synthesis target, metarig, generated rig)``."""
     import addon_utils
-    names = package.operators.names
     bpy.ops.wm.read_homefile(use_empty=True)
     import_model_clips(package)
     bpy.ops.motion_tensor.build_model()
-    scene = bpy.context.scene
-    settings = scene.motion_tensor
+    settings = bpy.context.scene.motion_tensor
     settings.live = True
     style = [w for w in settings.weights if w.mode == "style"]
     style[0].weight, style[1].weight = 0.5, 0.5
-    source = settings.target
-    n_frames = source.animation_data.action.frame_range[1] - source.animation_data.action.frame_range[0] + 1
     addon_utils.enable("rigify", default_set=True)
     bpy.ops.object.armature_human_metarig_add()
     metarig = bpy.context.object
     bpy.ops.pose.rigify_generate()
     generated = next(o for o in bpy.data.objects if o.type == 'ARMATURE' and o.data.get("rig_id"))
+    return settings.target, metarig, generated
+
+
+def bench_sliders_on_real_rigs(package) -> bool:
+    """Issue 27: slider sweeps without a retarget target, with the metarig and a generated Rigify rig,
+    stop by stop; Retarget of the blend onto the generated rig beside evaluating the rig per frame."""
+    names = package.operators.names
+    source, metarig, generated = real_rigs_scene(package)
+    scene = bpy.context.scene
+    settings = scene.motion_tensor
+    n_frames = source.animation_data.action.frame_range[1] - source.animation_data.action.frame_range[0] + 1
     results, met = {}, True
     for label in SWEEP_TARGETS_S:
         settings.retarget.target = None
@@ -468,11 +478,100 @@ def bench_sliders_on_real_rigs(package) -> bool:
     return met
 
 
+#: The slider path's layers, highest first (paths below the package): a call into a higher layer
+#: than its caller's climbs back up.
+LAYERS = ("operators/state.py", "operators/work/live.py", "operators/work/", "operators/retarget/",
+          "operators/bridge/", "operators/", "motion_tensor/")
+
+
+def layer(path: str) -> int:
+    """Index of ``path``'s layer in :data:`LAYERS` (0: the top)."""
+    return next(i for i, prefix in enumerate(LAYERS) if path.startswith(prefix))
+
+
+class CallTrace:
+    """``sys.setprofile`` over one slider change: the project's functions called (comprehensions and
+    generator expressions belong to the function they are written in) and which called which."""
+
+    def __init__(self, package):
+        self.prefix = package.__name__ + "."
+        self.root = os.path.dirname(os.path.realpath(package.__file__))
+        self.calls: dict[tuple[str, str], int] = {}
+        self.edges: set[tuple[tuple[str, str], tuple[str, str]]] = set()
+
+    def _function(self, frame) -> tuple[str, str] | None:
+        """``(path below the package, qualified name)`` of the project function ``frame`` runs, or None."""
+        if not frame.f_globals.get("__name__", "").startswith(self.prefix):
+            return None
+        code = frame.f_code
+        while code.co_name.startswith("<") and code.co_name != "<lambda>" and frame.f_back is not None:
+            frame, code = frame.f_back, frame.f_back.f_code  # a comprehension runs in its function
+        path = os.path.relpath(os.path.realpath(frame.f_globals["__file__"]), self.root)
+        return path, code.co_qualname
+
+    def _profile(self, frame, event, _arg) -> None:
+        if event != "call" or frame.f_code.co_name.startswith("<") and frame.f_code.co_name != "<lambda>":
+            return
+        callee = self._function(frame)
+        if callee is None:
+            return
+        self.calls[callee] = self.calls.get(callee, 0) + 1
+        caller = frame.f_back
+        while caller is not None and self._function(caller) is None:
+            caller = caller.f_back
+        if caller is not None:
+            self.edges.add((self._function(caller), callee))
+
+    def run(self, move) -> None:
+        sys.setprofile(self._profile)
+        try:
+            move()
+        finally:
+            sys.setprofile(None)
+
+    def climbs(self) -> list[tuple[tuple[str, str], tuple[str, str]]]:
+        """The calls from a lower layer into a higher one."""
+        return sorted((a, b) for a, b in self.edges if layer(b[0]) < layer(a[0]))
+
+
+def count_calls(package) -> None:
+    """Issue 25 §5: the distinct project functions (and their files) one slider change calls, from the
+    property's update callback to the keyed Actions, without a retarget target, with the metarig and
+    with a generated Rigify rig (FK); and the calls that climb back up a layer (:data:`LAYERS`)."""
+    source, metarig, generated = real_rigs_scene(package)
+    settings = bpy.context.scene.motion_tensor
+    slider = style_slider(settings)
+    values = iter(np.linspace(0.3, 0.7, 100))
+    verbose = "--verbose" in sys.argv
+    for label, rig in (("no retarget target", None), ("metarig", metarig), ("generated Rigify rig (FK)", generated)):
+        settings.retarget.target = None
+        if rig is not None:
+            bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, fix_feet=True, rigify_ik=False)
+        for _ in range(2):  # warm: caches filled, a new rig's relation found
+            slider.weight = next(values)
+        trace = CallTrace(package)
+        trace.run(lambda: setattr(slider, "weight", next(values)))
+        blender = {f for f in trace.calls if not f[0].startswith("motion_tensor/")}
+        core = set(trace.calls) - blender
+        climbs = trace.climbs()
+        print(f"slider change, {label}: {len(blender)} distinct functions in {len({p for p, _ in blender})} files "
+              f"of the Blender layer, {len(core)} in {len({p for p, _ in core})} files of the core; "
+              f"{len(climbs)} calls climb back up")
+        for (caller, name), (callee, callee_name) in climbs:
+            print(f"    climbs: {caller}:{name} -> {callee}:{callee_name}")
+        if verbose:
+            for path, name in sorted(blender):
+                print(f"    {path}:{name} x{trace.calls[path, name]}")
+
+
 def main() -> int:
     demo = load_demo_module()
     package = demo.import_working_tree()
     package.register()
     try:
+        if "--calls" in sys.argv:
+            count_calls(package)
+            return 0
         if "--sliders" in sys.argv:
             return 0 if bench_sliders_on_real_rigs(package) else 1
         core_main = importlib.import_module(package.__name__ + ".motion_tensor.__main__")

@@ -14,9 +14,13 @@ from .packed_model import label_value, scene_model
 def weights_of(scene, model=None) -> dict:
     """``{mode: {label: weight}}`` from the sliders, labels as the model spells them."""
     model = model or scene_model(scene)
+    by_text = {mode: {str(value): value for value in values} for mode, values in model.tensor.labels.items()}
     weights: dict = {}
     for item in scene.motion_tensor.weights:
-        weights.setdefault(item.mode, {})[label_value(model, item.mode, item.label)] = item.weight
+        label = by_text.get(item.mode, {}).get(item.label)
+        if label is None:
+            label = label_value(model, item.mode, item.label)  # refused: the labels named in the error
+        weights.setdefault(item.mode, {})[label] = item.weight
     return weights
 
 

@@ -106,9 +106,8 @@ def _curve_values(motion: Motion, obj, animated: tuple):
             yield from basis[:, j - first].T
 
 
-def _checked(obj, motion: Motion) -> None:
-    if not built_for(obj, motion.skeleton):
-        raise ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
+def _not_built_for(obj, motion: Motion) -> ValueError:
+    return ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
 
 
 def write_action(obj, motion: Motion, action=None, name: str | None = None, progress=None, frames=None):
@@ -139,7 +138,8 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
         Keyed on ``frames`` (linear), with a manual frame range (first key to last) and fake user
         (clips must outlive being unassigned), assigned to ``obj``; it records ``motion.fps``.
     """
-    _checked(obj, motion)
+    if not built_for(obj, motion.skeleton):
+        raise _not_built_for(obj, motion)
     animated = _animated_offsets(motion)
     layout = _channel_layout(tuple(motion.skeleton.names), animated)
     action = write_curves(obj, action, name or motion.name or "motion", layout, _curve_values(motion, obj, animated),
@@ -160,7 +160,8 @@ def overwrite_action_values(obj, motion: Motion, action) -> bool:
     hold this motion's layout and frame count; :func:`write_action` then
     rewrites it in full.
     """
-    _checked(obj, motion)
+    if not built_for(obj, motion.skeleton):
+        raise _not_built_for(obj, motion)
     channels, _ = action_channels(action)
     if channels is None:
         return False

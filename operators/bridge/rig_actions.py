@@ -7,6 +7,8 @@ own rotation mode.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ...motion_tensor.rotations import (
@@ -161,12 +163,25 @@ def write_rig_action(obj, motion: Motion, controls=None, action=None, name: str 
                              extra_curves)
 
 
+@functools.lru_cache(maxsize=16)
+def _pose_layout(channels: tuple, extra: tuple) -> tuple:
+    """(data_path, index, group) of every F-curve :func:`write_pose_action` keys for ``channels``
+    (``(bone, located, rotation property, its values)`` per bone, in order) and the ``extra`` curves;
+    made once per rig and kept (a slider rewrites the same layout), never changed."""
+    layout = []
+    for bone, located, prop, size in channels:
+        if located:
+            layout += [(bone_path(bone, "location"), i, bone) for i in range(3)]
+        layout += [(bone_path(bone, prop), i, bone) for i in range(size)]
+    return tuple(layout) + extra
+
+
 def write_pose_action(obj, rotations: dict, locations: dict, fps: float, action=None, name: str = "motion",
                       extra_curves=()):
     """Key pose bones' basis rotations ``{bone: (F, 4) quaternions}`` (each in its bone's rotation
     mode, made continuous) and locations ``{bone: (F, 3)}``, plus constant ``extra_curves``
     (as in :func:`write_rig_action`), on ``action`` (new when None) and assign it."""
-    layout, values = [], []
+    channels, values = [], []
     n_frames = len(next(iter(rotations.values()))) if rotations else 0
     bones = list(rotations)
     stacked = make_continuous(np.stack([np.asarray(rotations[b], dtype=float) for b in bones], axis=1)
@@ -174,14 +189,12 @@ def write_pose_action(obj, rotations: dict, locations: dict, fps: float, action=
     stacked *= np.where(stacked[:1, :, :1] < 0, -1.0, 1.0)
     for bone, basis in zip(bones, np.swapaxes(stacked, 0, 1)):
         if bone in locations:
-            layout += [(bone_path(bone, "location"), i, bone) for i in range(3)]
             values += list(np.asarray(locations[bone]).T)
         prop, curves = rotation_curves(obj.pose.bones[bone].rotation_mode, basis)
-        layout += [(bone_path(bone, prop), i, bone) for i in range(curves.shape[1])]
+        channels.append((bone, bone in locations, prop, curves.shape[1]))
         values += list(curves.T)
-    for path, index, group, value in extra_curves:
-        layout.append((path, index, group))
-        values.append(np.full(n_frames, float(value)))
+    values += [np.full(n_frames, float(value)) for *_, value in extra_curves]
+    layout = _pose_layout(tuple(channels), tuple((path, index, group) for path, index, group, _ in extra_curves))
     action = write_curves(obj, action, name, layout, values, n_frames)
     action[FPS_PROPERTY] = fps
     return action

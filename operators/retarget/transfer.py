@@ -18,13 +18,16 @@ from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, f
     foot_contacts
 from ...motion_tensor.quality import NEAR_FLOOR, motion_quality
 from ...motion_tensor.retarget import floor_on_target, retarget
-from ..names import LIVE_RETARGET_PROPERTY
+from ..names import LIVE_RETARGET_PROPERTY, SKELETON_ID_PROPERTY
 from .bone_maps import map_for, store_map
 from .keying import key_retarget
 from .targets import in_metres, metres_per_unit, target_skeleton
 
 #: The model's tensor (by id, kept alive with it) -> its cells' foot contacts (one model is live at a time).
 _contacts: dict = {}
+#: What following the sliders onto the Retarget panel's rig derives once, while the rig's bones, the
+#: source, the bone map and the units stand: key -> (rig skeleton, pairs, metres per unit).
+_live_rigs: dict = {}
 
 
 def synthesis_contacts(synthesis):
@@ -101,6 +104,28 @@ def feet_summary(before, after, metres_per_unit: float = 1.0) -> str:
             f"{height(after)} {height_unit}")
 
 
+def _live_rig(scene, source, target, source_skeleton) -> tuple:
+    """``(rig skeleton, pairs, metres per unit)`` the live path keys ``target`` with, derived on the first
+    slider change and again only when the rig's bones, the source, the bone map or the units change (the
+    core's map then shown in the panel, as Retarget shows it)."""
+    settings = scene.motion_tensor.retarget
+    bones = target.data.bones
+    heads = np.empty(3 * len(bones))
+    bones.foreach_get("head_local", heads)
+    units = scene.unit_settings
+    key = (target.name, target.data.as_pointer(), heads.tobytes(), source.name, source.data.get(SKELETON_ID_PROPERTY),
+           settings.map_source, settings.map_target, tuple((p.name, p.target_bone) for p in settings.bone_map),
+           tuple(target.matrix_world.to_scale()), units.system, units.scale_length)
+    if key not in _live_rigs:
+        _live_rigs.clear()
+        skeleton = target_skeleton(target)
+        pairs, how = map_for(scene, source, target, source_skeleton, skeleton)
+        if how is not None:
+            store_map(scene, source, target, pairs, how)
+        _live_rigs[key] = (skeleton, pairs, metres_per_unit(scene, target))
+    return _live_rigs[key]
+
+
 def follow(scene, synthesis) -> None:
     """The live path's retarget: key the freshly keyed ``synthesis`` on the Retarget panel's rig, its
     live Action rewritten in place (ValueError, LookupError: the Actions stay as they were).
@@ -112,13 +137,9 @@ def follow(scene, synthesis) -> None:
     target, source = settings.retarget.target, settings.target
     if target is None or source is None or target == source:
         return
-    skeleton = target_skeleton(target)
-    pairs, how = map_for(scene, source, target, synthesis.motion.skeleton, skeleton)
-    if how is not None:
-        store_map(scene, source, target, pairs, how)
+    skeleton, pairs, units = _live_rig(scene, source, target, synthesis.motion.skeleton)
     result, _, _ = retargeted(synthesis.motion, skeleton, pairs, synthesis_contacts(synthesis),
-                              settings.retarget.fix_feet, measure=False,
-                              metres_per_unit=metres_per_unit(scene, target))
+                              settings.retarget.fix_feet, measure=False, metres_per_unit=units)
     shown = target.animation_data.action if target.animation_data else None
     action = shown if shown is not None and shown.get(LIVE_RETARGET_PROPERTY) == target.name else None
     action, _ = key_retarget(bpy.context.view_layer, target, result, pairs, f"{source.name} Live -> {target.name}",

@@ -25,11 +25,11 @@ from ...motion_tensor.formats.naming import label_from_text
 from ..bridge.clip_actions import motion_from_action, write_action
 from ..bridge.timing import at_scene_rate
 from ..names import CONFIDENCE_PROPERTY, NATURAL_MODES
-from ..packed_model import classification_checks, scene_model, store_model, working_model
+from ..packed_model import classification_checks, leave_one_out_errors, scene_model, store_model, working_model
 from ..weights import outside_hull, weights_of
 from .model import sparse_keys_warning
 from .model_state import show_model
-from .synthesis import (Synthesis, ensure_target, estimated_error, key_estimated_error, show_result,
+from .synthesis import (Synthesis, ensure_target, show_estimated_error, show_result,
                         synthesis_at_scene_rate)
 
 
@@ -134,8 +134,9 @@ def show_confidence(operator, context) -> None:
         raise LookupError(f"{target.name} shows no synthesis: synthesize first")
     # the synthesis as the target keys it: its frames sit at fractional model frames
     motion = synthesis_at_scene_rate(scene, model, weights)
-    curve = estimated_error(scene, Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action))
-    key_estimated_error(scene, target, action, curve)
+    leave_one_out_errors(scene, model)  # a model without them is refused before anything is keyed
+    curve = show_estimated_error(scene, Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps),
+                                                  action), target)
     extrapolated = outside_hull(weights)
     note = f"; {' and '.join(extrapolated)} weights extrapolate" if extrapolated else ""
     operator.report({'WARNING'} if extrapolated else {'INFO'},

@@ -4,7 +4,7 @@
 the Model panel's ranks and keys it on the target armature at the scene's
 frame rate (resampled when that is not the model's, so that it plays at its
 speed), with its estimated error per keyed frame (leave-one-out,
-:func:`estimated_error`) as the target's custom property
+:func:`show_estimated_error`) as the target's custom property
 :data:`~..names.CONFIDENCE_PROPERTY` (an F-curve in the same Action, for the Graph
 Editor) and its mean and maximum in the scene state (for the Synthesis panel).  Every synthesis
 also measures what the animator sees in the motion as keyed (:func:`show_quality`: max pop, toe
@@ -23,6 +23,7 @@ import numpy as np
 
 from ...motion_tensor.analysis import confidence, source_frames
 from ...motion_tensor.errors import MotionTensorError
+from ...motion_tensor.preprocess import at_rate
 from ...motion_tensor.quality import motion_quality
 from ...motion_tensor.skeleton import Motion
 from ...motion_tensor.tensor.model import MotionModel
@@ -30,7 +31,6 @@ from ..bridge.armature import built_for
 from ..bridge.clip_actions import overwrite_action_values, write_action
 from ..bridge.keys import key_curve, remove_curve
 from ..bridge.object_motion import root_motion_clause, split_on_clip_armature
-from ..bridge.timing import at_scene_rate
 from ..names import CONFIDENCE_PROPERTY, LIVE_PROPERTY, RESULT_PROPERTY, WEIGHTS_PROPERTY
 from ..packed_model import leave_one_out_errors, scene_model, working_model
 from ..render import display_armature
@@ -84,7 +84,7 @@ def keyed_synthesis(scene, target, action=None, name: str | None = None) -> Synt
         action = write_action(target, motion, action=action, name=name or weights_name(weights))
     action[WEIGHTS_PROPERTY] = json.dumps({m: {str(k): v for k, v in e.items()} for m, e in weights.items()})
     synthesis = Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action)
-    _show_estimated_error(scene, synthesis, target)
+    show_estimated_error(scene, synthesis, target)
     show_quality(scene, motion)
     return synthesis
 
@@ -113,43 +113,36 @@ def shown_synthesis(scene, motion, action=None) -> Synthesis:
 
 def synthesis_at_scene_rate(scene, model, weights: dict):
     """``model``'s synthesis of ``weights`` on its reference skeleton, with the blended timing when Blend
-    Timing is on, at the scene's frame rate (:func:`..bridge.timing.at_scene_rate`), so that it plays at
+    Timing is on, at the scene's frame rate (:func:`motion_tensor.preprocess.at_rate`), so that it plays at
     its speed there."""
     # Models from files written before timing blends keep no warping paths: the reference's timing.
     timing = scene.motion_tensor.blend_timing and model.tensor.warp_times is not None
     motion = model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=timing)
-    return at_scene_rate(motion, scene)
+    return at_rate(motion, scene_rate(scene))
 
 
-def estimated_error(scene, synthesis: Synthesis):
-    """The estimated error (degrees) of each key of ``synthesis``: :func:`motion_tensor.analysis.confidence`
-    from its model's cached leave-one-out errors, on the model frames its keys play."""
-    return confidence(synthesis.model, synthesis.weights, leave_one_out_errors(scene, synthesis.model),
-                      frame_positions=synthesis.model_frames)
-
-
-def key_estimated_error(scene, target, action, curve) -> None:
-    """Key ``curve`` as the target's custom property :data:`CONFIDENCE_PROPERTY` in ``action``; its summary
-    goes to the Synthesis panel.  The F-curve is rewritten in place (made when ``action`` has none)."""
+def show_estimated_error(scene, synthesis: Synthesis, target):
+    """The estimated error (degrees) of each key of ``synthesis`` (:func:`motion_tensor.analysis.confidence`
+    from its model's cached leave-one-out errors, on the model frames its keys play), keyed as ``target``'s
+    custom property :data:`CONFIDENCE_PROPERTY` in its Action (the F-curve rewritten in place, made when
+    there is none) and summed up for the Synthesis panel; None when there is none, the panel then saying
+    why (e.g. no mode with several entries to leave out) and the stale curve removed."""
+    settings = scene.motion_tensor
+    path = f'["{CONFIDENCE_PROPERTY}"]'
+    try:
+        curve = confidence(synthesis.model, synthesis.weights, leave_one_out_errors(scene, synthesis.model),
+                           frame_positions=synthesis.model_frames)
+    except MotionTensorError as error:
+        settings.reliability_frames, settings.reliability_note = 0, str(error)
+        remove_curve(synthesis.action, path)
+        return None
     if CONFIDENCE_PROPERTY not in target:
         target[CONFIDENCE_PROPERTY] = float(curve[0])
-    key_curve(action, f'["{CONFIDENCE_PROPERTY}"]', curve)
-    settings = scene.motion_tensor
+    key_curve(synthesis.action, path, curve)
     settings.reliability_frames = len(curve)
     settings.reliability_mean, settings.reliability_max = float(curve.mean()), float(curve.max())
     settings.reliability_note = ""
-
-
-def _show_estimated_error(scene, synthesis: Synthesis, target) -> None:
-    """The estimated error of ``synthesis`` keyed on ``target`` (:func:`key_estimated_error`), or why there is none."""
-    try:
-        curve = estimated_error(scene, synthesis)
-    except MotionTensorError as error:   # e.g. no mode with several entries to leave out
-        settings = scene.motion_tensor
-        settings.reliability_frames, settings.reliability_note = 0, str(error)
-        remove_curve(synthesis.action, f'["{CONFIDENCE_PROPERTY}"]')
-        return
-    key_estimated_error(scene, target, synthesis.action, curve)
+    return curve
 
 
 def _figure(value) -> float:
@@ -157,34 +150,33 @@ def _figure(value) -> float:
     return float("nan") if value is None else float(value)
 
 
-def clips_quality(scene) -> tuple[float, float, float]:
-    """The roughest of the scene model's clips as the target would show each (its cell at full rank,
-    one-hot weights, the scene's rate and Blend Timing): largest max pop, p99 pop and mean jerk.
-
-    Measured once per model, rate and Blend Timing (~1-4 ms a cell) and kept in the scene with what
-    they were measured for, so that reopening the file does not measure them again; a clip shown on
-    the target has exactly the figures it contributes here."""
+def clips_quality(scene, measured_for: str) -> None:
+    """Measure the roughest of the scene model's clips as the target would show each (its cell at full
+    rank, one-hot weights, the scene's rate and Blend Timing): largest max pop, p99 pop and mean jerk,
+    kept in the scene with ``measured_for`` (what they were measured for)."""
     settings = scene.motion_tensor
-    measured_for = f"{settings.model_hash} at {scene_rate(scene):.9g} fps, timing {settings.blend_timing}"
-    if settings.clips_quality_of != measured_for:
-        model = scene_model(scene)
-        tensor = model.tensor
-        qualities = []
-        for index in zip(*np.nonzero(tensor.observed)):   # imputed cells are no clip
-            labels = tensor.cell_labels(index)
-            weights = {mode: {label: float(label == labels[mode]) for label in tensor.labels[mode]}
-                       for mode in tensor.natural_modes}
-            qualities.append(motion_quality(synthesis_at_scene_rate(scene, model, weights)))
-        settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = (
-            max((_figure(getattr(q, name)) for q in qualities), default=float("nan"))
-            for name in ("max_pop", "p99_pop", "mean_jerk"))
-        settings.clips_quality_of = measured_for
-    return settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk
+    model = scene_model(scene)
+    tensor = model.tensor
+    qualities = []
+    for index in zip(*np.nonzero(tensor.observed)):   # imputed cells are no clip
+        labels = tensor.cell_labels(index)
+        weights = {mode: {label: float(label == labels[mode]) for label in tensor.labels[mode]}
+                   for mode in tensor.natural_modes}
+        qualities.append(motion_quality(synthesis_at_scene_rate(scene, model, weights)))
+    settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = (
+        max((_figure(getattr(q, name)) for q in qualities), default=float("nan"))
+        for name in ("max_pop", "p99_pop", "mean_jerk"))
+    settings.clips_quality_of = measured_for
 
 
 def show_quality(scene, motion) -> None:
     """:func:`motion_tensor.motion_quality` of ``motion`` as keyed on the target, and the roughest clip's
-    figures (:func:`clips_quality`), stored for the Synthesis panel's quality line."""
+    figures, stored for the Synthesis panel's quality line.
+
+    The clips' figures are measured (:func:`clips_quality`, ~1-4 ms a cell) once per model, rate and
+    Blend Timing and kept in the scene with what they were measured for, so that neither a slider move
+    nor reopening the file measures them again; a clip shown on the target has exactly the figures it
+    contributes there."""
     quality = motion_quality(motion)
     settings = scene.motion_tensor
     settings.quality_frames = motion.n_frames
@@ -192,7 +184,9 @@ def show_quality(scene, motion) -> None:
     settings.quality_jerk = _figure(quality.mean_jerk)
     settings.quality_toe_speed = _figure(quality.toe_speed_low)
     settings.quality_lowest_toe = _figure(quality.min_toe_height)
-    clips_quality(scene)
+    measured_for = f"{settings.model_hash} at {scene_rate(scene):.9g} fps, timing {settings.blend_timing}"
+    if settings.clips_quality_of != measured_for:
+        clips_quality(scene, measured_for)
 
 
 def show_result(context, model):
