@@ -155,14 +155,6 @@ def classification_checks(scene, model):
     return _per_ranks(_checks, scene, model, computed)
 
 
-def label_value(model, mode: str, text: str):
-    """The model's label value (it may be an int) whose text is ``text``."""
-    for value in model.tensor.labels[mode]:
-        if str(value) == text:
-            return value
-    raise LookupError(f"{mode} {text!r} is not in the model's labels {list(model.tensor.labels[mode])}")
-
-
 @bpy.app.handlers.persistent
 def decode_on_load(_filepath) -> None:
     """``load_post`` handler: decode the packed models of the opened file now, not on first use."""

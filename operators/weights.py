@@ -1,4 +1,5 @@
-"""The synthesis panel's weights: ``{mode: {label: weight}}`` from and to the sliders, checked and named.
+"""The synthesis panel's weights: ``{mode: {label: weight}}`` from and to the sliders, checked and named,
+and the model's label a slider's (or a clip's) text names.
 
 Pure Python over the scene state (no core import), so that the panels read it while they draw.
 """
@@ -8,7 +9,15 @@ from __future__ import annotations
 import json
 import math
 
-from .packed_model import label_value, scene_model
+from .packed_model import scene_model
+
+
+def label_value(model, mode: str, text: str):
+    """The model's label value (it may be an int) whose text is ``text``."""
+    for value in model.tensor.labels[mode]:
+        if str(value) == text:
+            return value
+    raise LookupError(f"{mode} {text!r} is not in the model's labels {list(model.tensor.labels[mode])}")
 
 
 def weights_of(scene, model=None) -> dict:

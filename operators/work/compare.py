@@ -22,8 +22,9 @@ from ..bridge.clip_actions import write_action
 from ..bridge.timing import at_scene_rate
 from .. import render
 from ..names import CAPTION_PROPERTY, NATURAL_MODES, ROLE_PROPERTY
-from ..packed_model import label_value, scene_model, scene_ranks, working_model
+from ..packed_model import scene_model, scene_ranks, working_model
 from ..scene_change import match_scene_timing, output_location, remove_armature
+from ..weights import label_value
 from .synthesis import ensure_target, keyed_synthesis
 
 #: Height of the viewport captions' letters, metres.

@@ -127,7 +127,8 @@ def test_live_sliders_rewrite_the_estimated_error_in_place(scene, store, bridge,
         assert _estimated_error_curve(bridge, target) == curve   # the same F-curve, its keys rewritten
         assert bridge.action_channels(action)[0].fcurves[0] == first_bone_curve   # the bones' fast path kept
         model = store.working_model(scene)
-        weights = {"actor": {store.label_value(model, "actor", n): w.weight for n, w in actor.items()}}
+        weights = {"actor": {registered.operators.weights.label_value(model, "actor", n): w.weight
+                             for n, w in actor.items()}}
         expected_motion = model.synthesize(weights, skeleton=model.tensor.reference_skeleton,
                                            timing=blend_timing)
         timing = expected_motion.metadata.get("timing")

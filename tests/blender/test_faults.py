@@ -21,7 +21,8 @@ def agreement(store, bridge, scene):
     model = store.working_model(scene)
     weights = {}
     for item in settings.weights:
-        weights.setdefault(item.mode, {})[store.label_value(model, item.mode, item.label)] = item.weight
+        label = next(value for value in model.tensor.labels[item.mode] if str(value) == item.label)
+        weights.setdefault(item.mode, {})[label] = item.weight
     timing = settings.blend_timing and model.tensor.warp_times is not None
     expected = model.synthesize(weights, skeleton=model.tensor.reference_skeleton, timing=timing)
     keyed = bridge.motion_from_action(settings.target)
