@@ -72,6 +72,9 @@ BUILD_MODELS = (("grabHighR", "depositFloorR"), ("hopBothLegs1hops", "throwBaske
                 ("hopBothLegs1hops", "jogLeftCircle4StepsRstart"))
 BUILD_TAKES = 3
 BUILD_TARGET = 1.2
+#: The stages of a build that ``--build`` times apart (the rest: reading the grid, filtering, root
+#: normalisation, resampling to 30 Hz, stacking, the model's other work).
+STAGES = ("glitch repair", "warping", "signs and twists", "imputation", "decomposition")
 
 
 def main() -> int:
@@ -210,9 +213,9 @@ def _stage_clock(stages: dict[str, float]):
     import motion_tensor.tensor.build as build
     import motion_tensor.tensor.model as model
     import motion_tensor.warping.align as align
-    patched = [(build, "repaired_clip", "glitch repair"), (align, "align_motions", "warping"),
-               (build, "consistent_quaternions", "signs and twists"), (build, "impute_missing", "imputation"),
-               (model, "hosvd", "decomposition")]
+    patched = [(build, "repaired_clip", STAGES[0]), (align, "align_motions", STAGES[1]),
+               (build, "consistent_quaternions", STAGES[2]), (build, "impute_missing", STAGES[3]),
+               (model, "hosvd", STAGES[4])]
     originals = [(module, name, getattr(module, name)) for module, name, _ in patched]
 
     def timed(function, stage):
@@ -243,9 +246,9 @@ def build_times(data: Path, peer_commit: str, repeats: int) -> int:
     with tempfile.TemporaryDirectory(prefix="motion_tensor_peer_") as folder:
         before = _core_at(peer_commit, Path(folder))
         print(f"build_tensor(fill='impute') + MotionModel, {repeats} rounds, median process CPU s "
-              f"(wall s); before 21 = the core at {peer_commit}")
+              f"(wall s); before 21 = the core at {peer_commit}; / before: median (range) of the rounds' ratios")
         print(f"{'model':44s} {'cells':>5s} {'today':>13s} {'switches off':>13s} {'before 21':>13s} "
-              f"{'/ before':>8s} {'/ off':>6s}")
+              f"{'/ before':>19s} {'/ off':>6s}")
         breakdowns = []
         for styles in BUILD_MODELS:
             paths = _first_takes(data, styles, BUILD_TAKES)
@@ -258,35 +261,38 @@ def build_times(data: Path, peer_commit: str, repeats: int) -> int:
             }
             cpu = {name: [] for name in builds}
             wall = {name: [] for name in builds}
-            stages_per_round = []
+            stages = {name: [] for name in ("today", "off")}
             for function in builds.values():   # warm-up: imports, segment maps
                 function()
             for _ in range(repeats):
                 for name, function in builds.items():
-                    stages: dict[str, float] = {}
-                    with _stage_clock(stages) if name == "today" else _no_clock():
+                    spent: dict[str, float] = {}
+                    with _stage_clock(spent) if name in stages else _no_clock():
                         start, start_cpu = time.perf_counter(), time.process_time()
                         model = function()
                         cpu[name].append(time.process_time() - start_cpu)
                         wall[name].append(time.perf_counter() - start)
-                    if name == "today":
-                        stages_per_round.append(stages)
+                    if name in stages:
+                        stages[name].append(spent)
             median = {name: statistics.median(times) for name, times in cpu.items()}
             median_wall = {name: statistics.median(times) for name, times in wall.items()}
+            rounds = [t / b for t, b in zip(cpu["today"], cpu["before"])]
             ratio, ratio_off = median["today"] / median["before"], median["today"] / median["off"]
             ok &= ratio <= BUILD_TARGET
             cells = model.tensor.observed.size
             print(f"{' + '.join(styles):44s} {cells:>5d} "
                   + " ".join(f"{median[n]:6.3f} ({median_wall[n]:4.2f})" for n in builds)
-                  + f" {ratio:7.2f}x {ratio_off:5.2f}x")
-            stage_names = list(dict.fromkeys(k for stages in stages_per_round for k in stages))
-            breakdowns.append((styles, median["today"], {k: statistics.median(s.get(k, 0.0) for s in stages_per_round)
-                                                         for k in stage_names}))
-        print("\ntoday's build by stage, median process CPU s (the warping: features, DTW, time maps, resampling)")
-        for styles, total, stages in breakdowns:
-            rest = total - sum(stages.values())
-            print(f"  {' + '.join(styles):44s} " + ", ".join(f"{k} {v:.3f}" for k, v in stages.items())
-                  + f", the rest {rest:.3f}")
+                  + f" {ratio:6.2f}x ({min(rounds):.2f}-{max(rounds):.2f}) {ratio_off:5.2f}x")
+            breakdowns.append((styles, {name: (median[name], {stage: statistics.median(s.get(stage, 0.0) for s in spent)
+                                                              for stage in STAGES})
+                                        for name, spent in stages.items()}))
+        print("\nby stage, median process CPU s (warping: features, DTW, time maps, resampling along them)")
+        print(f"  {'model':44s} {'build':6s} " + " ".join(f"{stage:>16s}" for stage in STAGES + ("the rest",)))
+        for styles, builds_by_stage in breakdowns:
+            for name, (total, spent) in builds_by_stage.items():
+                print(f"  {' + '.join(styles) if name == 'today' else '':44s} {name:6s} "
+                      + " ".join(f"{spent[stage]:16.3f}" for stage in STAGES)
+                      + f" {total - sum(spent.values()):16.3f}")
     print(f"{'PASS' if ok else 'MISS'}  build time today <= {BUILD_TARGET}x before issue 21 on every model")
     return 0 if ok else 1
 
