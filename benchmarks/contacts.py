@@ -41,7 +41,9 @@ held from where the foot settled and the root's shared rise is low-passed: grab/
 hop/jog as stored 75 -> 78, at their timing 80 -> 81 of 82; the blends' mean jerk 67 -> 70 m/s^3
 (96 before).  With the feet's vertical shifts low-passed (1/30 s): grab/deposit 102, hop/jog 81
 and 81 of 82; what fails is reconstructions' pop (the ankle keeping its world orientation under
-a knee that turns faster than before) and one hop reconstruction's toe speed at its timing.
+a knee that turns faster than before) and one hop reconstruction's toe speed at its timing.  With
+contacts of at most 0.1 s held a frame before and after: grab/deposit 102 of 104, hop/jog as stored
+74 -> 81 of 82, at their timing 81 -> 82 of 82; what fails is three reconstructions' pop.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

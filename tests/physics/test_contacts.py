@@ -248,6 +248,24 @@ def test_truncated_reconstructions_stand_after_the_fix(grab_model):
     assert all(q.toe_speed_low is not None for q in after)
 
 
+def test_short_touches_of_hop_reconstructions_stand_still(hop_model):
+    # Played at its cell's timing, a 6/8 reconstruction of a hop touches down for two
+    # frames; the foot slid from them at once (0.5 m/s by the measure's central differences
+    # on the frame it left): toe speed near the floor 0.25 m/s against a limit of 0.23.
+    from motion_tensor.preprocess import resample
+    from motion_tensor.tensor.timing import retime
+    clips, model = hop_model
+    source = np.median([q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0))
+                                                  for c in clips) if q.toe_speed_low is not None])
+    tensor = model.tensor
+    truncated = model.truncate({"frame": 6, "dof": 8})
+    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+               for cell in tensor.cells()]
+    after = [motion_quality(fix_foot_skate(m)) for m in motions]
+    assert max(q.toe_speed_low for q in after if q.toe_speed_low is not None) <= 1.2 * source
+    assert min(q.min_toe_height for q in after) >= -0.01
+
+
 def _knees_off_hinge(motion: Motion) -> float:
     """The 1-DOF knees' largest rotation off their hinge axis (deg), as motion_quality
     measures hinges."""

@@ -99,8 +99,9 @@ def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: fl
     Within a contact the shift holds the point the foot stands on
     (:func:`_contact_points`) at its mean place over the contact (a blend's foot drifts
     between its clips' places: the mean halves the stretch of the leg) and puts the
-    foot's lowest point on the floor, so that a rolling foot keeps its roll.  Between two contacts of a foot the shift goes over
-    smoothly from the one's last value to the other's first, while the foot is in the
+    foot's lowest point on the floor, so that a rolling foot keeps its roll (a contact no
+    longer than :data:`BLEND_SECONDS` is held where it lands a frame before and after it
+    too).  Between two contacts of a foot the shift goes over smoothly from the one's last value to the other's first, while the foot is in the
     air; before the first and after the last it fades out over :data:`BLEND_SECONDS`,
     or slower where the foot would catch up faster than :data:`CATCH_UP_SPEED`.
     """
@@ -108,11 +109,23 @@ def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: fl
     blend = max(1, int(round(BLEND_SECONDS * fps)))
     offsets = np.zeros((2, n_frames, 3))
     contacts = planted.T
-    for side, runs in enumerate(_contact_points(feet, contacts)):
-        for start, stop, point in runs:
-            track = _horizontal(feet, feet.points[side, start:stop, point])
-            offsets[side, start:stop] = track.mean(axis=0) - track
+    for side, found in enumerate(_contact_points(feet, contacts)):
+        runs = []
+        for k, (start, stop, point) in enumerate(found):
+            # A contact no longer than the blend is held a frame longer on either side (not
+            # where that would meet the next): the foot stands still through every frame it
+            # touches, instead of sliding from it at once (a hop's two-frame touch did 0.5 m/s).
+            short = stop - start <= blend
+            before = found[k - 1][1] if k else -2
+            after = found[k + 1][0] if k + 1 < len(found) else n_frames + 2
+            first = start - 1 if short and start > max(0, before + 2) else start
+            last = stop + 1 if short and stop < min(n_frames, after - 2) else stop
+            track = _horizontal(feet, feet.points[side, first:last, point])
+            offsets[side, first:last] = track[start - first:stop - first].mean(axis=0) - track
             offsets[side, start:stop, feet.up] = -heights[side, start:stop].min(axis=-1)
+            offsets[side, first:start, feet.up] = offsets[side, start, feet.up]
+            offsets[side, stop:last, feet.up] = offsets[side, stop - 1, feet.up]
+            runs.append((first, last, point))
         for (_, stop, _), (start, _, _) in zip(runs[:-1], runs[1:]):
             if start > stop:
                 u = _smoothstep((np.arange(stop, start) - (stop - 1)) / (start - stop + 1.0))
