@@ -10,22 +10,22 @@ from .scene_change import EXTEND_SCENE_RANGE, ROOT_MOTION, file_kind, run_change
 
 
 class _BetweenArmatures:
-    """Operator mixin: the source armature (MotionTensor's) and the target (the user's) a map pairs."""
+    """Operator mixin: the source armature (MotionTensor's) and the target (the user's) that Retarget
+    and a bone map go between (``work.retarget`` resolves both the same way for all three)."""
 
-    source: StringProperty(name="Source", description="Default: the synthesis target, else the active clip's")
-    target: StringProperty(name="Target", description="Default: the Retarget panel's")
+    source: StringProperty(name="Source", description="MotionTensor's armature whose motion is retargeted "
+                                                      "(default: the synthesis target, else the active "
+                                                      "clip's armature)")
+    target: StringProperty(name="Target", description="Your armature (default: the Retarget panel's)")
 
 
-class MOTION_TENSOR_OT_retarget(bpy.types.Operator):
+class MOTION_TENSOR_OT_retarget(_BetweenArmatures, bpy.types.Operator):
     """Retarget the source armature's motion onto your own armature as a new Action"""
 
     bl_idname = "motion_tensor.retarget"
     bl_label = "Retarget"
     bl_options = {'REGISTER', 'UNDO'}
 
-    source: StringProperty(name="Source", description="Armature whose motion is retargeted (default: the "
-                                                      "synthesis target, else the active clip's armature)")
-    target: StringProperty(name="Target", description="Your armature (default: the Retarget panel's)")
     fix_feet: BoolProperty(name="Fix Feet", default=True,
                            description="Hold each foot where it lands while in contact (the source's contacts)")
     rigify_ik: BoolProperty(name="Rigify IK", default=False,

@@ -136,6 +136,9 @@ def test_operators_register_what_their_mixins_declare(registered):
         assert getattr(bpy.types, f"MOTION_TENSOR_OT_{name}").filename_ext == extension, name
     load_map = bpy.ops.motion_tensor.load_bone_map.get_rna_type().properties
     assert {"source", "target", "filepath", "filter_glob"} <= set(load_map.keys())
+    # the mixin's source and target come first, as Retarget declared them (the redo panel's order)
+    retarget = [p.identifier for p in bpy.ops.motion_tensor.retarget.get_rna_type().properties][1:]
+    assert retarget == ["source", "target", "fix_feet", "rigify_ik", "use_nla", "root_motion", "match_scene_timing"]
     for name in ("batch_retarget", "render_comparison", "render_rating_session"):
         operator = getattr(bpy.types, f"MOTION_TENSOR_OT_{name}")
         assert operator.invoke is registered.operators.scene_change.OpensFileBrowser.invoke, name
