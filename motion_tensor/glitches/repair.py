@@ -135,22 +135,26 @@ class _Repair:
             self._axes = bone_axes(self.skeleton)
         return self._axes
 
-    def _largest_move(self, q: np.ndarray, lo: int, hi: int, joint: int) -> float:
-        """The largest step (metres) between frames ``lo`` and ``hi`` of the points ``joint``'s rotation
-        places: its children's origins and its end site.
+    def _largest_move(self, q: np.ndarray, windows: list[tuple[int, int]], joints: list[int]) -> float:
+        """The largest step (metres) within any of ``windows`` (first and last frame, clipped to the
+        clip) of the points the rotations of ``joints`` place: their children's origins and their
+        end sites, from one kinematics pass over the frames the windows span (issue 21's build time).
 
-        Points further down are left out: their own rotations are chosen after this one.
+        Points further down are left out: their own rotations are chosen after these.
         """
-        lo, hi = max(lo, 0), min(hi, len(q) - 1)
-        children = self.skeleton.children(joint)
-        tips = [joint] if joint in self.skeleton.end_sites else []
-        if hi <= lo or not (children or tips):
+        windows = [(max(a, 0), min(b, len(q) - 1)) for a, b in windows]
+        windows = [(a, b) for a, b in windows if b > a]
+        children = [c for j in joints for c in self.skeleton.children(j)]
+        tips = [j for j in joints if j in self.skeleton.end_sites]
+        if not windows or not (children or tips):
             return 0.0
+        lo, hi = min(a for a, _ in windows), max(b for _, b in windows)
         clip = self.motion.copy(rotations=q[lo:hi + 1], root_translation=self.motion.root_translation[lo:hi + 1],
                                 offsets=None if self.motion.offsets is None else self.motion.offsets[lo:hi + 1])
         points = clip.positions(end_sites=tips)[:, children + list(range(self.skeleton.n_joints,
                                                                           self.skeleton.n_joints + len(tips)))]
-        return float(np.linalg.norm(np.diff(points, axis=0), axis=-1).max())
+        steps = np.linalg.norm(np.diff(points, axis=0), axis=-1)
+        return float(max(steps[a - lo:b - lo].max() for a, b in windows))
 
     def compensate(self, q: np.ndarray, joint: int, frames: np.ndarray, correction: np.ndarray,
                    about_bone: bool, respect_dofs: bool = True) -> None:
@@ -183,8 +187,7 @@ class _Repair:
                 trial = q.copy()
                 trial[frames, child] = rotations
                 turns.append(max(_max_step(trial[:, child], a, b) for a, b in windows))
-                moves.append(max(self._largest_move(trial, a, b, child) for a, b in windows)
-                             if turns[-1] <= self.limit else np.inf)
+                moves.append(self._largest_move(trial, windows, [child]) if turns[-1] <= self.limit else np.inf)
             # A candidate that takes a 1-DOF child off its axis is a pose the skeleton cannot
             # hold (a knee under a thigh turned by less than half a turn): only if all do.
             off_axis = [dof_violation(self.skeleton, [child], trial_of(rotations), q) > DOF_TOLERANCE
@@ -290,7 +293,7 @@ class _Repair:
         out_of_range = any(
             _outside_range(self.skeleton, j, after[~outside, j], before[outside, j], before[~outside, j])
             for j in joints if len(self.skeleton.rotation_channels(j)) == 1)
-        move = max(self._largest_move(after, lo, hi, j) for j in joints)
+        move = self._largest_move(after, [(lo, hi)], joints)
         return steps > self.limit, off_axis, round(1000 * move), out_of_range
 
     def _repaired(self, q: np.ndarray, span: _Span, half_turn: bool, respect_dofs: bool) -> np.ndarray:
