@@ -11,6 +11,8 @@ skeleton is its DEF bones (:mod:`.rigify`), because those follow constraints tha
 
 from __future__ import annotations
 
+import weakref
+
 import bpy
 import numpy as np
 
@@ -22,6 +24,9 @@ from .rigify_names import FACE
 
 #: (rig, its data, bone count, rest heads) -> the rig's skeleton: one rig is retargeted onto at a time.
 _skeletons: dict = {}
+#: Rig skeleton -> (metres per unit, it in metres): the core keeps its retarget plans and foot rigs per
+#: Skeleton, so a rig in other units must stay one Skeleton while the sliders move.
+_in_metres: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def armature(name: str, role: str):
@@ -96,12 +101,17 @@ def metres_per_unit(scene, obj) -> float:
 
 
 def in_metres(skeleton: Skeleton, metres_per_unit: float) -> Skeleton:
-    """``skeleton`` with its lengths in metres (itself when they are)."""
+    """``skeleton`` with its lengths in metres (itself when they are; the same object for the same skeleton
+    and units)."""
     if abs(metres_per_unit - 1.0) < 1e-9:
         return skeleton
-    return Skeleton(skeleton.names, skeleton.parents, skeleton.offsets * metres_per_unit, skeleton.channels,
-                    {j: np.asarray(v) * metres_per_unit for j, v in skeleton.end_sites.items()},
-                    skeleton.up_axis, metadata=dict(skeleton.metadata))
+    units, scaled = _in_metres.get(skeleton, (None, None))
+    if units != metres_per_unit:
+        scaled = Skeleton(skeleton.names, skeleton.parents, skeleton.offsets * metres_per_unit, skeleton.channels,
+                          {j: np.asarray(v) * metres_per_unit for j, v in skeleton.end_sites.items()},
+                          skeleton.up_axis, metadata=dict(skeleton.metadata))
+        _in_metres[skeleton] = (metres_per_unit, scaled)
+    return scaled
 
 
 def playing_action(obj):

@@ -328,6 +328,37 @@ def test_live_sliders_update_the_retarget_target(scene, ops):
     assert np.median(angles) <= 5.0 and np.median(moved) <= 5.0
 
 
+def test_live_sliders_derive_the_rig_once_and_again_when_its_map_or_units_change(scene, registered, monkeypatch):
+    """The core keeps its retarget plan and foot rig per Skeleton: while the rig, its map and the units
+    stand, every slider change hands it the same rig skeleton (in metres, for a rig in centimetres),
+    and an edited map or other units are taken at the next change."""
+    rig = add_metarig()
+    settings = scene.motion_tensor
+    assert bpy.ops.motion_tensor.synthesize(weights='{"style": [0.5, 0.5]}') == {'FINISHED'}
+    scene.unit_settings.system, scene.unit_settings.scale_length = 'METRIC', 0.01
+    assert bpy.ops.motion_tensor.retarget(target=rig.name) == {'FINISHED'}
+    transfer = registered.operators.retarget.transfer
+    handed, retarget = [], transfer.retarget
+    monkeypatch.setattr(transfer, "retarget", lambda motion, skeleton, pairs: handed.append((skeleton, dict(pairs)))
+                        or retarget(motion, skeleton, pairs))
+    settings.live = True   # a change too
+    style = next(w for w in settings.weights if w.mode == "style")
+    for weight in (0.6, 0.7):
+        style.weight = weight
+    first, pairs = handed[0]
+    assert len(handed) == 3 and all(skeleton is first for skeleton, _ in handed) and settings.live_note == ""
+    unit_bones = registered.operators.retarget.targets.target_skeleton(rig)
+    np.testing.assert_allclose(first.offsets, 0.01 * unit_bones.offsets)
+    unmapped = next(pair for pair in settings.retarget.bone_map if pair.target_bone)
+    unmapped.target_bone = ""
+    style.weight = 0.8
+    assert unmapped.name in pairs and unmapped.name not in handed[-1][1]
+    scene.unit_settings.scale_length = 0.02
+    style.weight = 0.9
+    np.testing.assert_allclose(handed[-1][0].offsets, 0.02 * unit_bones.offsets)
+    assert settings.live_note == "" and rig.animation_data.action.get("motion_tensor_live_retarget") == rig.name
+
+
 def test_the_retargeted_action_exports_to_fbx_and_back(clip_and_rig, tmp_path):
     source, rig = clip_and_rig
     assert bpy.ops.motion_tensor.retarget(source=source.name, target=rig.name, fix_feet=False) == {'FINISHED'}
