@@ -59,6 +59,16 @@ def rest_forward(motion: Motion) -> np.ndarray:
     names, +z for y-up and -y for z-up skeletons (Blender's front view).
     """
     skel = motion.skeleton
+    # Kept on the skeleton, as its kinematic plans are: every clip's facing asks (issue 21's build time).
+    found = skel.__dict__.get("_rest_forward")
+    if found is None:
+        found = _rest_forward(skel)
+        found.setflags(write=False)
+        skel.__dict__["_rest_forward"] = found
+    return found
+
+
+def _rest_forward(skel) -> np.ndarray:
     up = _up_vector(skel.up_axis)
     sides = np.array([_SIDE_SIGNS[side_and_part(n)[0]] for n in skel.names])
     rest = skel.rest_positions()
@@ -77,10 +87,13 @@ def _point(positions: np.ndarray, columns: dict[str, int], point: BodyPoint) -> 
 def _hip_axes(motion: Motion, hips) -> np.ndarray | None:
     """Right hip to left hip in every frame ``(F, 3)``, or None when the hips are not found."""
     if hips is None:
-        points = find_landmarks(motion.skeleton).points
-        if "left_hip" not in points or "right_hip" not in points:
+        if "_facing_hips" not in motion.skeleton.__dict__:   # the skeleton's, found once (as rest_forward)
+            points = find_landmarks(motion.skeleton).points
+            motion.skeleton.__dict__["_facing_hips"] = (points["left_hip"], points["right_hip"]) \
+                if "left_hip" in points and "right_hip" in points else None
+        hips = motion.skeleton.__dict__["_facing_hips"]
+        if hips is None:
             return None
-        hips = (points["left_hip"], points["right_hip"])
     skel = motion.skeleton
     columns = {name: j for j, name in enumerate(skel.names)}
     ends = sorted({skel.index(ref.removesuffix(END_SITE_SUFFIX)) for point in hips
