@@ -121,7 +121,7 @@ def synthesis_at_scene_rate(scene, model, weights: dict):
     return at_rate(motion, scene_rate(scene))
 
 
-def show_estimated_error(scene, synthesis: Synthesis, target):
+def show_estimated_error(scene, synthesis: Synthesis, target) -> np.ndarray | None:
     """The estimated error (degrees) of each key of ``synthesis`` (:func:`motion_tensor.analysis.confidence`
     from its model's cached leave-one-out errors, on the model frames its keys play), keyed as ``target``'s
     custom property :data:`CONFIDENCE_PROPERTY` in its Action (the F-curve rewritten in place, made when
