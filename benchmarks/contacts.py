@@ -17,6 +17,12 @@ fix's own contacts):
   the model may bend off their hinge already: the knees' own are printed and
   judged);
 - ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
+- feet on the floor (:func:`floor_share`, this script's measure): of the frames in which
+  the body is not in flight by its own root trajectory (the root falling at more than half
+  of g), the share in which the lowest toe point of either foot is within 2 cm of the floor
+  is at least half the source clips' median share (each clip against the height its toes
+  rest at): an animator sees a body that never touches down however slowly its feet glide,
+  and the toe speed near the floor counts nothing of a foot held 3 cm up;
 - 64 frames fix in at most 20 ms (median, one BLAS thread).
 
 The hop/jog model is judged before (``references="one"``: the jog's four steps
@@ -64,6 +70,7 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
+from scipy.ndimage import gaussian_filter1d  # noqa: E402
 from common import data_dir, median_seconds  # noqa: E402  (this checkout's core on the path)
 
 from motion_tensor.__main__ import complete_takes  # noqa: E402
@@ -71,7 +78,7 @@ from motion_tensor.formats import load_many  # noqa: E402
 from motion_tensor.physics.contacts import fix_foot_skate  # noqa: E402
 from motion_tensor.preprocess import resample  # noqa: E402
 from motion_tensor.physics.landmarks import find_landmarks  # noqa: E402
-from motion_tensor.quality import _flexion_signs, _hinge_axes, motion_quality  # noqa: E402
+from motion_tensor.quality import _flexion_signs, _hinge_axes, _rig, _weights, motion_quality  # noqa: E402
 from motion_tensor.tensor import build_tensor  # noqa: E402
 from motion_tensor.tensor.model import MotionModel  # noqa: E402
 from motion_tensor.tensor.timing import retime  # noqa: E402
@@ -82,6 +89,10 @@ LOWEST_TOE = -0.01      # m
 HINGE_OFF = 1.0         # deg
 FLEXION = -1.0          # deg
 POP_ADDED = 2.0         # deg/frame
+FLOOR_BAND = 0.02       # m: a toe this close to the floor (or below) is on it
+FREE_FALL = 0.5         # share of g: a root falling faster than this is in flight
+FLOOR_SHARE = 0.5       # of the source clips' median share
+GRAVITY = 9.81
 TRUNCATIONS = ((20, 26), (12, 16), (6, 8))
 MODELS = {"grab/deposit": ("grabHighR", "depositFloorR"),
           "hop/jog": ("hopBothLegs1hops", "jogLeftCircle4StepsRstart")}
@@ -136,9 +147,34 @@ def knee_hinges(motion) -> tuple[float | None, float | None]:
     return float(max(off)), (float(min(flexion)) if flexion else None)
 
 
-def failures(before, after, limit: float, knee) -> list[str]:
-    """What fails after the fix; ``knee`` is :func:`knee_hinges` of the fixed motion."""
+def floor_share(motion, rest: float | None = None) -> float | None:
+    """Of the frames in which ``motion`` is not in flight, the share in which the lowest toe
+    point of either foot (the toe points ``motion_quality`` measures) is at most
+    :data:`FLOOR_BAND` above ``rest``: the floor (0) for a model output, by default the
+    height the toes rest at (their 5th percentile) for a capture, whose toe joints stand
+    2-3 cm up.  In flight: the root's vertical acceleration (low-passed over 1/30 s) below
+    -:data:`FREE_FALL` g, nothing holding the body up.  None on rigs without toes."""
+    rig = _rig(motion)
+    skel = motion.skeleton
+    if not rig.toes:
+        return None
+    up = "xyz".index(skel.up_axis)
+    positions = motion.positions(end_sites=rig.sites)
+    lowest = np.min([np.einsum("pk,fkc->pfc", _weights(skel, side, rig.sites), positions)[..., up].min(axis=0)
+                     for side in rig.toes], axis=0)
+    rest = float(np.percentile(lowest, 5)) if rest is None else rest
+    height = gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
+    acceleration = np.gradient(np.gradient(height)) * motion.fps ** 2
+    supported = acceleration >= -FREE_FALL * GRAVITY
+    return float(np.mean(lowest[supported] <= rest + FLOOR_BAND)) if supported.any() else None
+
+
+def failures(before, after, limit: float, knee, floor=(None, None)) -> list[str]:
+    """What fails after the fix; ``knee`` is :func:`knee_hinges` of the fixed motion, ``floor``
+    the fixed motion's :func:`floor_share` and the least the target allows."""
     found = []
+    if floor[0] is not None and floor[0] < floor[1]:
+        found.append("off floor")
     off_hinge, flexion = knee
     if after.toe_speed_low is not None and after.toe_speed_low > limit:
         found.append("toe speed")
@@ -165,38 +201,43 @@ def report_model(name: str, styles, data: Path, references: str = "auto",
     speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
               if q.toe_speed_low is not None]
     limit = TARGET_RATIO * float(np.median(speeds))
+    source_floor = float(np.median([floor_share(resample(c, fps=30.0)) for c in clips]))
+    least_floor = FLOOR_SHARE * source_floor
     print(f"## {name}: {len(clips)} clips, {model.tensor.n_frames} frames; source clips (30 Hz) "
-          f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s\n")
+          f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s; "
+          f"feet on the floor median {source_floor:.2f} of their frames, least {least_floor:.2f}\n")
     print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'knee off':>11} "
-          f"{'knee flex':>13} {'p99 pop':>13}  failing")
+          f"{'knee flex':>13} {'p99 pop':>13} {'on floor':>12}  failing")
     rows, failed = [], 0
     for label, motion in model_outputs(model, timing):
         fixed = fix_foot_skate(motion)
         before, after = motion_quality(motion), motion_quality(fixed)
         knees = knee_hinges(motion), knee_hinges(fixed)
-        wrong = failures(before, after, limit, knees[1])
+        floors = floor_share(motion, 0.0), floor_share(fixed, 0.0)
+        wrong = failures(before, after, limit, knees[1], (floors[1], least_floor))
         failed += bool(wrong)
-        rows.append((label, before, after, wrong, knees))
-    for label, before, after, wrong, (knee_before, knee_after) in rows:
+        rows.append((label, before, after, wrong, knees, floors))
+    for label, before, after, wrong, (knee_before, knee_after), floors in rows:
         if label.startswith("rec") and not wrong:
             continue
         print(f"{label:<44} {_value(before.toe_speed_low):>5} -> {_value(after.toe_speed_low):<5} "
               f"{_value(before.min_toe_height, 100, 1):>6} -> {_value(after.min_toe_height, 100, 1):<5} "
               f"{_value(knee_before[0], 1, 1):>4} -> {_value(knee_after[0], 1, 1):<4} "
               f"{_value(knee_before[1], 1, 1):>5} -> {_value(knee_after[1], 1, 1):<5} "
-              f"{_value(before.p99_pop, 1, 1):>5} -> {_value(after.p99_pop, 1, 1):<5}  "
-              f"{', '.join(wrong)}")
+              f"{_value(before.p99_pop, 1, 1):>5} -> {_value(after.p99_pop, 1, 1):<5} "
+              f"{_value(floors[0]):>4} -> {_value(floors[1]):<4}  {', '.join(wrong)}")
     for frame_rank, dof_rank in TRUNCATIONS:
         group = [r for r in rows if r[0].startswith(f"rec {frame_rank}/{dof_rank} ")]
         worst = lambda k, f=max: f((getattr(r[2], k) for r in group  # noqa: E731
                                     if getattr(r[2], k) is not None), default=None)
         off = max((r[4][1][0] for r in group if r[4][1][0] is not None), default=None)
         flexion = min((r[4][1][1] for r in group if r[4][1][1] is not None), default=None)
+        on_floor = min((r[5][1] for r in group if r[5][1] is not None), default=None)
         print(f"{f'{len(group)} reconstructions {frame_rank}/{dof_rank}, worst after':<44} "
               f"{'':>5}    {_value(worst('toe_speed_low')):<5} {'':>6}    "
               f"{_value(worst('min_toe_height', min), 100, 1):<5} {'':>4}    "
               f"{_value(off, 1, 1):<4} {'':>5}    "
-              f"{_value(flexion, 1, 1):<5}  "
+              f"{_value(flexion, 1, 1):<5} {'':>13} {'':>4}    {_value(on_floor):<4}  "
               f"{sum(bool(r[3]) for r in group)} failing")
     print(f"\n{name}: {len(rows) - failed} of {len(rows)} outputs meet every target\n")
     return failed, len(rows), model
