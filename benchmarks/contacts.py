@@ -19,9 +19,10 @@ fix's own contacts):
 - ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
 - feet on the floor (:func:`floor_share`, this script's measure): of the frames in which
   the body is not in flight by its own root trajectory (the root falling at more than half
-  of g), the share in which the lowest toe point of either foot is within 2 cm of the floor
-  is at least half the source clips' median share (each clip against the height its toes
-  rest at): an animator sees a body that never touches down however slowly its feet glide,
+  of g), the share in which the lowest toe point of either foot is within 2 cm of where toes
+  rest (each source clip's own resting height, its 5th percentile; the outputs' the median
+  of those, 1-3 cm up: HDM05's toe points stand above the sole) is at least half the source
+  clips' median share: an animator sees a body that never touches down however slowly its feet glide,
   and the toe speed near the floor counts nothing of a foot held 3 cm up;
 - 64 frames fix in at most 20 ms (median, one BLAS thread).
 
@@ -147,22 +148,35 @@ def knee_hinges(motion) -> tuple[float | None, float | None]:
     return float(max(off)), (float(min(flexion)) if flexion else None)
 
 
-def floor_share(motion, rest: float | None = None) -> float | None:
-    """Of the frames in which ``motion`` is not in flight, the share in which the lowest toe
-    point of either foot (the toe points ``motion_quality`` measures) is at most
-    :data:`FLOOR_BAND` above ``rest``: the floor (0) for a model output, by default the
-    height the toes rest at (their 5th percentile) for a capture, whose toe joints stand
-    2-3 cm up.  In flight: the root's vertical acceleration (low-passed over 1/30 s) below
-    -:data:`FREE_FALL` g, nothing holding the body up.  None on rigs without toes."""
+def lowest_toe(motion) -> np.ndarray | None:
+    """``(F,)`` height of the lowest toe point of either foot (the toe points ``motion_quality``
+    measures); None on rigs without toes."""
     rig = _rig(motion)
     skel = motion.skeleton
     if not rig.toes:
         return None
     up = "xyz".index(skel.up_axis)
     positions = motion.positions(end_sites=rig.sites)
-    lowest = np.min([np.einsum("pk,fkc->pfc", _weights(skel, side, rig.sites), positions)[..., up].min(axis=0)
-                     for side in rig.toes], axis=0)
-    rest = float(np.percentile(lowest, 5)) if rest is None else rest
+    return np.min([np.einsum("pk,fkc->pfc", _weights(skel, side, rig.sites), positions)[..., up].min(axis=0)
+                   for side in rig.toes], axis=0)
+
+
+def toe_rest(motion) -> float | None:
+    """The height a capture's toes rest at: the 5th percentile of :func:`lowest_toe` (HDM05's
+    toe points stand 1-3 cm up where the foot is flat on the floor)."""
+    lowest = lowest_toe(motion)
+    return None if lowest is None else float(np.percentile(lowest, 5))
+
+
+def floor_share(motion, rest: float) -> float | None:
+    """Of the frames in which ``motion`` is not in flight, the share in which the lowest toe
+    point of either foot is at most :data:`FLOOR_BAND` above ``rest`` (the height toes rest
+    at).  In flight: the root's vertical acceleration (low-passed over 1/30 s) below
+    -:data:`FREE_FALL` g, nothing holding the body up.  None on rigs without toes."""
+    lowest = lowest_toe(motion)
+    if lowest is None:
+        return None
+    up = "xyz".index(motion.skeleton.up_axis)
     height = gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
     acceleration = np.gradient(np.gradient(height)) * motion.fps ** 2
     supported = acceleration >= -FREE_FALL * GRAVITY
@@ -201,11 +215,15 @@ def report_model(name: str, styles, data: Path, references: str = "auto",
     speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
               if q.toe_speed_low is not None]
     limit = TARGET_RATIO * float(np.median(speeds))
-    source_floor = float(np.median([floor_share(resample(c, fps=30.0)) for c in clips]))
+    sources = [resample(c, fps=30.0) for c in clips]
+    rests = [toe_rest(c) for c in sources]
+    source_floor = float(np.median([floor_share(c, rest) for c, rest in zip(sources, rests)]))
     least_floor = FLOOR_SHARE * source_floor
+    rest = float(np.median(rests))
     print(f"## {name}: {len(clips)} clips, {model.tensor.n_frames} frames; source clips (30 Hz) "
           f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s; "
-          f"feet on the floor median {source_floor:.2f} of their frames, least {least_floor:.2f}\n")
+          f"feet on the floor median {source_floor:.2f} of their frames, least {least_floor:.2f} "
+          f"(toes within {100 * FLOOR_BAND:.0f} cm of where they rest, median {100 * rest:.1f} cm up)\n")
     print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'knee off':>11} "
           f"{'knee flex':>13} {'p99 pop':>13} {'on floor':>12}  failing")
     rows, failed = [], 0
@@ -213,7 +231,7 @@ def report_model(name: str, styles, data: Path, references: str = "auto",
         fixed = fix_foot_skate(motion)
         before, after = motion_quality(motion), motion_quality(fixed)
         knees = knee_hinges(motion), knee_hinges(fixed)
-        floors = floor_share(motion, 0.0), floor_share(fixed, 0.0)
+        floors = floor_share(motion, rest), floor_share(fixed, rest)
         wrong = failures(before, after, limit, knees[1], (floors[1], least_floor))
         failed += bool(wrong)
         rows.append((label, before, after, wrong, knees, floors))
