@@ -26,7 +26,7 @@ Targets:
   stop by stop; Retarget of the blend onto the generated rig <= 1.0 s (``--sliders`` runs only this).
 * issue 25 §5: the slider path from the property's update callback to the keyed Actions in about
   half the distinct functions it called before the house (59), no call climbing back up a layer
-  (``--calls`` prints the count per retarget target, ``--calls --verbose`` the functions; a count,
+  (``--calls`` prints the count per retarget target, ``--calls --verbose`` the functions, the core's too; a count,
   not a time, so the same on every machine).
 
 Peers measured in the same run: for the slider, writing the same motion
@@ -560,7 +560,7 @@ def count_calls(package) -> None:
         for (caller, name), (callee, callee_name) in climbs:
             print(f"    climbs: {caller}:{name} -> {callee}:{callee_name}")
         if verbose:
-            for path, name in sorted(blender):
+            for path, name in sorted(trace.calls):
                 print(f"    {path}:{name} x{trace.calls[path, name]}")
 
 

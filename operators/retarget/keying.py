@@ -15,17 +15,12 @@ from . import rigify, rigify_solve
 NAME_BYTES = 63
 
 
-def keyed_joints(result, pairs: dict) -> dict:
-    """``{joint: bone}`` of the retargeted ``result`` that take keys: the mapped joints and the root."""
-    keyed = set(pairs.values()) | {result.skeleton.names[0]}
-    return {n: n for n in result.skeleton.names if n in keyed}
-
-
 def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None, rigify_ik: bool = False):
     """Key the retargeted ``result`` (mapped joints and the root) on ``target``: ``(Action, one line
     saying which bones took the keys and why)``.  A generated Rigify rig's legs and arms are keyed in
     IK with ``rigify_ik``; ``view_layer`` evaluates it once to find how its controls set its bones."""
-    joints = keyed_joints(result, pairs)
+    keyed = set(pairs.values()) | {result.skeleton.names[0]}  # the mapped joints and the root take keys
+    joints = {n: n for n in result.skeleton.names if n in keyed}
     if rigify.is_generated_rig(target):
         skeleton = result.skeleton
         plan = rigify.plan(target, skeleton, list(joints), rigify_ik)
