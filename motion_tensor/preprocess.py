@@ -230,7 +230,12 @@ def _sample_at(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     nxt = np.minimum(k + 1, last)
     frac = times - k
     q = make_continuous(quat_normalize(motion.rotations), axis=0)
-    rotations = quat_slerp(q[k], q[nxt], frac[:, None])
+    # A frame that falls on a source frame is that frame (slerp by 0 multiplies by the identity): at a
+    # whole-number ratio of rates, as 120 Hz to 30 Hz, every frame does (issue 21's build time).
+    rotations = q[k]
+    between = np.flatnonzero(frac != 0.0)
+    if len(between):
+        rotations[between] = quat_slerp(q[k[between]], q[nxt[between]], frac[between, None])
     lerp = lambda x: x[k] + (x[nxt] - x[k]) * frac.reshape((-1,) + (1,) * (x.ndim - 1))  # noqa: E731
     return motion.copy(
         fps=fps, rotations=rotations, root_translation=lerp(motion.root_translation),
