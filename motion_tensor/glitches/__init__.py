@@ -10,6 +10,11 @@ frame (:data:`MAX_TURN_RATE`), so such a step, alone or spread over up to
 :data:`MAX_SPREAD` frames, is a glitch; :func:`find_glitches` names them and
 :func:`repair_glitches` takes them out.
 
+A joint that twists fast about its bone while a joint below it twists back,
+the limb still (the twist moved from one bone to the other: a solver's or a
+gap-fill's doing, :mod:`.handover`), is reported as a ``"twist handover"``
+and spread over the frames around it.
+
 A glitch runs from its first wrong frame (``start``) to the first right one
 after it (``stop``, exclusive, as a slice): from a step to the step that
 undoes it, or, when none does, to the nearer end of the clip.  A joint that
@@ -45,8 +50,50 @@ Examples
 """
 
 
-from .detect import MAX_TURN_RATE, Glitch, bone_axes, find_glitches, step_limit
-from .repair import repair_glitches, repair_report
+from ..skeleton import Motion
+from .detect import MAX_TURN_RATE, Glitch, _continuous, _spans, _steps, bone_axes, step_limit
+from .handover import HANDOVER_KIND, find_handovers
+from .repair import repair_glitches
 
 __all__ = ["Glitch", "find_glitches", "repair_glitches", "repair_report", "step_limit", "bone_axes",
-           "MAX_TURN_RATE"]
+           "MAX_TURN_RATE", "HANDOVER_KIND"]
+
+
+def find_glitches(motion: Motion) -> list[Glitch]:
+    """The capture glitches of a clip, in time order (see the module docstring): flips and jumps,
+    and twist handovers (kind ``"twist handover"``, :mod:`.handover`).
+
+    Parameters
+    ----------
+    motion : Motion
+        At its capture rate: the limit is :data:`MAX_TURN_RATE` degrees per
+        second, so at 120 Hz a step of more than 45° (alone, or the mean of a
+        flip spread over up to 4 frames).
+
+    Returns
+    -------
+    list of Glitch
+    """
+    skeleton = motion.skeleton
+    q = _continuous(motion)
+    spans = _spans(q, skeleton, motion.fps, lambda: bone_axes(skeleton))
+    handovers = find_handovers(q, skeleton, motion.fps, _steps(q), step_limit(motion.fps), spans) \
+        if len(q) > 1 else []
+    records = [s.record(skeleton) for s in spans] + [h.record(skeleton) for h in handovers]
+    return sorted(records, key=lambda g: (g.start, g.joint))
+
+
+def repair_report(motions) -> list[str]:
+    """What :func:`repair_glitches` did to each of ``motions``, one line per clip that had glitches.
+
+    ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``, read from each
+    clip's ``metadata["glitches_repaired"]`` (and ``["glitches_left"]``: ``"..., not repaired"``),
+    as :func:`motion_tensor.load_many` with ``repair_glitches=True`` and ``build_tensor`` leave them.
+    """
+    lines = []
+    for motion in motions:
+        for key, outcome in (("glitches_repaired", "repaired"), ("glitches_left", "not repaired")):
+            glitches = [Glitch(**g) for g in motion.metadata.get(key, ())]
+            if glitches:
+                lines.append(f"{motion.name}: " + "; ".join(g.describe() for g in glitches) + f", {outcome}")
+    return lines

@@ -9,7 +9,7 @@ import numpy as np
 from ..rotations import make_continuous, quat_angle, quat_conjugate, quat_exp, quat_log, quat_multiply, swing_twist
 from ..skeleton import Motion, Skeleton
 
-__all__ = ["Glitch", "find_glitches", "bone_axes", "step_limit", "MAX_TURN_RATE", "MAX_SPREAD", "FLIP_SIZE"]
+__all__ = ["Glitch", "bone_axes", "step_limit", "MAX_TURN_RATE", "MAX_SPREAD", "FLIP_SIZE"]
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -33,6 +33,9 @@ class Glitch:
     ``size`` is how far off, in degrees; ``kind`` is ``"flip"`` (at least
     :data:`FLIP_SIZE`) or ``"jump"``; ``about_bone`` says the offset turns the
     joint about its own bone (the limb is where it should be, its twist is not).
+    A ``"twist handover"`` (:mod:`.handover`) is ``joint`` handing ``size``
+    degrees of twist to the joint ``partner`` below it, in transit from
+    ``start`` to ``stop``.
     """
 
     joint: str
@@ -41,10 +44,12 @@ class Glitch:
     size: float
     kind: str
     about_bone: bool
+    partner: str = ""
 
     def describe(self) -> str:
-        """``"rfemur flip, frames 138–206"``."""
-        return f"{self.joint} {self.kind}, frames {self.start}–{self.stop}"
+        """``"rfemur flip, frames 138–206"``, ``"rhumerus twist handover to rwrist, frames 326–330"``."""
+        partner = f" to {self.partner}" if self.partner else ""
+        return f"{self.joint} {self.kind}{partner}, frames {self.start}–{self.stop}"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -241,22 +246,3 @@ def _spans(q: np.ndarray, skeleton: Skeleton, fps: float, axes) -> list[_Span]:
 def _continuous(motion: Motion) -> np.ndarray:
     """The clip's rotations (unit quaternions, as :class:`Motion` keeps them), continuous in time."""
     return make_continuous(motion.rotations, axis=0)
-
-
-def find_glitches(motion: Motion) -> list[Glitch]:
-    """The capture glitches of a clip, in time order (see the module docstring).
-
-    Parameters
-    ----------
-    motion : Motion
-        At its capture rate: the limit is :data:`MAX_TURN_RATE` degrees per
-        second, so at 120 Hz a step of more than 45° (alone, or the mean of a
-        flip spread over up to 4 frames).
-
-    Returns
-    -------
-    list of Glitch
-    """
-    skeleton = motion.skeleton
-    return [s.record(skeleton) for s in _spans(_continuous(motion), skeleton, motion.fps,
-                                               lambda: bone_axes(skeleton))]

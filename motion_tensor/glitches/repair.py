@@ -10,8 +10,9 @@ from ..rotations import (axis_angle_quat, make_continuous, quat_conjugate, quat_
 from ..skeleton import Motion, Skeleton
 from .detect import (FLIP_SIZE, MAX_SPREAD, Glitch, _Span, _angle, _runs, _continuous, _entry_offset, _exit_offset,
                      _spans, _steps, bone_axes, step_limit)
+from .handover import find_handovers, spread_handover, twist_axes
 
-__all__ = ["repair_glitches", "repair_report"]
+__all__ = ["repair_glitches"]
 
 #: Degrees a repair may move a 1-DOF joint off its axis (bones' rest offsets are not exactly
 #: collinear: HDM05's forearm points 0.3° off the upper arm's axis).
@@ -149,12 +150,16 @@ class _Repair:
         if not windows or not (children or tips):
             return 0.0
         lo, hi = min(a for a, _ in windows), max(b for _, b in windows)
-        clip = self.motion.copy(rotations=q[lo:hi + 1], root_translation=self.motion.root_translation[lo:hi + 1],
-                                offsets=None if self.motion.offsets is None else self.motion.offsets[lo:hi + 1])
-        points = clip.positions(end_sites=tips)[:, children + list(range(self.skeleton.n_joints,
-                                                                          self.skeleton.n_joints + len(tips)))]
+        points = self._window(q, lo, hi).positions(end_sites=tips)[:, children + list(range(
+            self.skeleton.n_joints, self.skeleton.n_joints + len(tips)))]
         steps = np.linalg.norm(np.diff(points, axis=0), axis=-1)
         return float(max(steps[a - lo:b - lo].max() for a, b in windows))
+
+    def _window(self, q: np.ndarray, lo: int, hi: int) -> Motion:
+        """The clip with rotations ``q`` between frames ``lo`` and ``hi`` (inclusive) only."""
+        window = slice(lo, hi + 1)
+        return self.motion.copy(rotations=q[window], root_translation=self.motion.root_translation[window],
+                                offsets=None if self.motion.offsets is None else self.motion.offsets[window])
 
     def compensate(self, q: np.ndarray, joint: int, frames: np.ndarray, correction: np.ndarray,
                    about_bone: bool, respect_dofs: bool = True) -> None:
@@ -339,12 +344,18 @@ class _Repair:
             self._captured_point_steps = self._point_steps(self.motion.rotations)
         return self._captured_point_steps
 
-    def _point_steps(self, q: np.ndarray) -> np.ndarray:
-        points = self.motion.copy(rotations=q).positions(end_sites=sorted(self.skeleton.end_sites))
+    def _point_steps(self, q: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
+        """Steps (m) of the joint origins and end sites between frames ``lo`` and ``hi`` (default: all)."""
+        points = self._window(q, lo, len(q) - 1 if hi is None else hi).positions(
+            end_sites=sorted(self.skeleton.end_sites))
         return np.linalg.norm(np.diff(points, axis=0), axis=-1)
 
     def spans(self, q: np.ndarray) -> list[_Span]:
         return _spans(q, self.skeleton, self.motion.fps, lambda: self.axes)
+
+    def handovers(self, q: np.ndarray, spans: list[_Span]):
+        """The twist handovers of ``q`` not part of one of its glitches ``spans`` (:mod:`.handover`)."""
+        return find_handovers(q, self.skeleton, self.motion.fps, _steps(q), self.limit, spans)
 
     def smooth_transitions(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
         """``q`` with the joints the repair of ``spans`` turned, or turned the parent of, turning no
@@ -550,7 +561,7 @@ def repair_glitches(motion: Motion) -> Motion:
     repair = _Repair(motion)
     q = _continuous(motion)
     spans = repair.spans(q)
-    if not spans:
+    if not spans and not repair.handovers(q, spans):
         return motion
     repaired, done, failed = [], [], set()
     for _ in range(4 * len(spans) + 4):   # spans: q's glitches (found once per q: issue 21's build time)
@@ -570,24 +581,20 @@ def repair_glitches(motion: Motion) -> Motion:
         q, spans = trial, trial_spans
         repaired.append(span.record(skeleton))
         done.append(span)
-    q = repair.settle_points(repair.settle(repair.smooth_transitions(q, done), done), done)
-    left = [s.record(skeleton) for s in repair.spans(q)]
+    if done:
+        q = repair.settle_points(repair.settle(repair.smooth_transitions(q, done), done), done)
+    spans = repair.spans(q)
+    # Handovers last: a flip's repair may take one out, and their spreading keeps the limb's points.
+    handovers = repair.handovers(q, spans)
+    if handovers:
+        bounds = repair.point_bounds(done + handovers) + 1e-9
+        for handover in handovers:
+            q = make_continuous(spread_handover(q, handover, twist_axes(skeleton), TRANSITION_REACH,
+                                                repair._point_steps, bounds), axis=0)
+            repaired.append(handover.record(skeleton))
+        spans = repair.spans(q)
+        handovers = repair.handovers(q, spans)
+    left = [s.record(skeleton) for s in spans] + [h.record(skeleton) for h in handovers]
     return motion.copy(rotations=q, metadata={
         **motion.metadata, "glitches_repaired": [g.to_dict() for g in sorted(repaired, key=lambda g: g.start)],
         "glitches_left": [g.to_dict() for g in left]})
-
-
-def repair_report(motions) -> list[str]:
-    """What :func:`repair_glitches` did to each of ``motions``, one line per clip that had glitches.
-
-    ``"HDM_bk_depositFloorR_007_120: rfemur flip, frames 138–206, repaired"``, read from each
-    clip's ``metadata["glitches_repaired"]`` (and ``["glitches_left"]``: ``"..., not repaired"``),
-    as :func:`motion_tensor.load_many` with ``repair_glitches=True`` and ``build_tensor`` leave them.
-    """
-    lines = []
-    for motion in motions:
-        for key, outcome in (("glitches_repaired", "repaired"), ("glitches_left", "not repaired")):
-            glitches = [Glitch(**g) for g in motion.metadata.get(key, ())]
-            if glitches:
-                lines.append(f"{motion.name}: " + "; ".join(g.describe() for g in glitches) + f", {outcome}")
-    return lines

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissingCellsError, MotionTensorError
-from ..glitches import repair_glitches as repaired_clip
+from ..glitches import Glitch, repair_glitches as repaired_clip
 from ..signs import consistent_quaternions
 from ..skeleton import Motion, Skeleton
 from ..physics.features import feature_preset_for
@@ -415,8 +415,7 @@ def build_report(tensor: MotionTensor) -> list[str]:
                         if tensor.preparation.references == "auto" else ": styles")
                      + f", each warped onto a reference of its own ({', '.join(g['name'] for g in groups)})")
     for name, glitches in tensor.reference.get("repairs", {}).items():
-        lines.append(f"{name}: " + "; ".join(
-            f"{g['joint']} {g['kind']}, frames {g['start']}–{g['stop']}" for g in glitches) + ", repaired")
+        lines.append(f"{name}: " + "; ".join(Glitch(**g).describe() for g in glitches) + ", repaired")
     groups: dict[tuple[str, str], dict[str, float]] = {}
     for name, turns in tensor.reference.get("aligned_twists", {}).items():
         for joint, degrees in turns:

@@ -3,11 +3,21 @@
 import numpy as np
 import pytest
 
-from motion_tensor import (MotionModel, build_report, build_tensor, find_glitches, load_many, repair_glitches,
-                           repair_report)
-from motion_tensor.glitches import step_limit
+from motion_tensor import (MotionModel, build_report, build_tensor, find_glitches, load, load_many, motion_quality,
+                           repair_glitches, repair_report, resample)
+from motion_tensor.glitches import HANDOVER_KIND, step_limit
 from motion_tensor.rotations import axis_angle_quat, quat_angle, quat_multiply, swing_twist, twist_angle
 from motion_tensor.skeleton import Motion, Skeleton
+
+
+#: The shared HDM05 clips' twist handovers (upper arm -> wrist in 3-4 identical steps of 32-38° at
+#: 120 Hz, the elbow near straight): found in no other clip, CMU's and the BVH files' included.
+HANDOVERS = {
+    "HDM_mm_grabHighR_018_120": [("rhumerus", "rwrist", 327, 330)],
+    "HDM_bk_throwBasketball_005_120": [("lhumerus", "lwrist", 403, 406)],
+    "HDM_bk_throwBasketball_006_120": [("lhumerus", "lwrist", 386, 388)],
+    "HDM_mm_elbowToKnee1RepsLelbowStart_019_120": [("lhumerus", "lwrist", 143, 145)],
+}
 
 
 def _hdm05(mocap_dir):
@@ -78,8 +88,11 @@ def test_clean_motion_has_no_glitch_and_is_returned_as_it_is():
 
 def test_the_shared_hdm05_glitches_are_found_and_clean_clips_give_none(hdm05):
     found = {name: find_glitches(m) for name, m in hdm05.items()}
-    glitched = sorted(name for name, g in found.items() if g)
-    assert len(glitched) == 23     # issue 21's count
+    glitched = sorted(name for name, g in found.items() if any(x.kind != HANDOVER_KIND for x in g))
+    assert len(glitched) == 23     # issue 21's count of flips and jumps
+    handovers = {name: [(x.joint, x.partner, x.start, x.stop) for x in g if x.kind == HANDOVER_KIND]
+                 for name, g in found.items()}
+    assert {name: h for name, h in handovers.items() if h} == HANDOVERS
     clean = [name for name in found if _steps(hdm05[name]).max() < 30.0]
     assert len(clean) > 100            # most of the 144 shared clips
     for name in clean:
@@ -92,7 +105,7 @@ def test_the_shared_hdm05_glitches_are_found_and_clean_clips_give_none(hdm05):
     assert {j for j, _, _ in spans("HDM_dg_squat1Reps_026_120")} == {"rfemur", "lfemur"}
     assert {j for j, _, _ in spans("HDM_tr_rotateArmsBothBackward1Reps_014_120")} == {"rhumerus"}
     assert all(g.joint in ("rhand", "rthumb", "rhumerus")
-               for name in glitched if "throwBasketball" in name for g in found[name])
+               for name in glitched if "throwBasketball" in name for g in found[name] if g.kind != HANDOVER_KIND)
 
 
 def test_repair_leaves_no_glitch_and_keeps_every_other_frame(hdm05):
@@ -116,7 +129,7 @@ def test_repair_leaves_no_glitch_and_keeps_every_other_frame(hdm05):
         assert not len(fast), (name, fast)
         assert _steps(repaired).max() <= 180.0
         repaired_count += 1
-    assert repaired_count == 23
+    assert repaired_count == 23 + len(HANDOVERS)
 
 
 def _clip_point_bound(clip, glitches):
@@ -341,3 +354,35 @@ def test_the_repair_makes_no_joint_or_end_site_of_rotateArms_016_step_faster_tha
         raw, after = steps_of(clip), steps_of(repaired)
         bound = np.maximum(2 * np.percentile(raw[~near], 99, axis=0), raw)
         assert np.all(after <= bound + 1e-9), np.argwhere(after > bound + 1e-9)
+
+
+def test_a_twist_handed_from_upper_arm_to_wrist_is_reported_and_spread(hdm05):
+    # mm's grabHighR take 18: rhumerus twists 130° about the upper arm in four identical 32.4° steps at
+    # 120 Hz while rwrist twists back as much, the elbow at 7-14°: the hand stays, resampled to 30 Hz
+    # the arm spins 92° per frame (the fastest source clip of grab+deposit, 4x its warped cell's pops)
+    clip = hdm05["HDM_mm_grabHighR_018_120"]
+    found = find_glitches(clip)
+    assert [(g.joint, g.partner, g.kind, g.start, g.stop) for g in found] == \
+        [("rhumerus", "rwrist", HANDOVER_KIND, 327, 330)]
+    assert found[0].size > 90.0
+    assert found[0].describe() == "rhumerus twist handover to rwrist, frames 327–330"
+    repaired = repair_glitches(clip)
+    assert find_glitches(repaired) == []
+    assert repair_report([repaired]) == [
+        "HDM_mm_grabHighR_018_120: rhumerus twist handover to rwrist, frames 327–330, repaired"]
+    # within the frames the repair may change, no joint turns faster than twice the clip's 99th
+    # percentile step (per frame, the fastest joint) more than 10 frames away from the handover
+    steps = _continuous_steps(clip)[:, clip.skeleton.rotating_joints()].max(axis=1)
+    near = np.zeros(len(steps), bool)
+    near[327 - 11:330 + 10] = True
+    assert _continuous_steps(repaired)[near].max() <= 2 * np.percentile(steps[~near], 99)
+    quality = [motion_quality(resample(m, fps=30)) for m in (clip, repaired)]
+    assert quality[1].max_pop < quality[0].max_pop / 2
+    assert quality[1].hinge_off_axis <= quality[0].hinge_off_axis + 1e-6   # the wrist stays on its channel
+
+
+def test_no_twist_handover_in_the_cmu_and_bvh_clips(mocap_dir):
+    paths = sorted((mocap_dir / "cmu_asfamc").glob("*/*.amc")) + sorted(mocap_dir.glob("*bvh*/**/*.bvh"))
+    assert len(paths) >= 16
+    for path in paths:
+        assert not [g for g in find_glitches(load(path)) if g.kind == HANDOVER_KIND], path
