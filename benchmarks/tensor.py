@@ -45,9 +45,10 @@ the warping (features, DTW, time maps, resampling along them), sign and twist
 consistency, imputation and the decomposition.
 
 Measured (9 rounds, shared machine; today / before 21, per-round range; / switches off):
-grabHighR + depositFloorR 1.32x (1.26-1.47), 1.17x; hopBothLegs1hops + throwBasketball
-2.97x (2.78-3.23), 2.51x; hopBothLegs1hops + jogLeftCircle4StepsRstart 1.51x (1.48-1.54), 1.27x
-(the first run, before the vectorised signs, repair and quat_apply: 1.42x, 3.55x, 1.66x).
+grabHighR + depositFloorR 1.25x (1.19-1.27), 1.19x; hopBothLegs1hops + throwBasketball
+2.92x (2.85-3.15), 2.61x; hopBothLegs1hops + jogLeftCircle4StepsRstart 1.41x (1.33-1.44), 1.29x
+(the first run, before the vectorised signs, repair, quat_apply, facing and resampling: 1.42x,
+3.55x, 1.66x).
 hopBothLegs1hops + throwBasketball's excess is the glitch repair of its throwBasketball takes
 (0.28 s of 0.66: ten clips with glitches, 10-90 ms each) and its references of their own
 (103 frames instead of 21: warping, signs, imputation and the rest +0.03 s each); with the
