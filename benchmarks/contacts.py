@@ -50,7 +50,11 @@ hop/jog as stored 75 -> 78, at their timing 80 -> 81 of 82; the blends' mean jer
 and 81 of 82; what fails is reconstructions' pop (the ankle keeping its world orientation under
 a knee that turns faster than before) and one hop reconstruction's toe speed at its timing.  With
 contacts of at most 0.1 s held a frame before and after: grab/deposit 102 of 104, hop/jog as stored
-74 -> 81 of 82, at their timing 81 -> 82 of 82; what fails is three reconstructions' pop.
+74 -> 81 of 82, at their timing 81 -> 82 of 82; what fails is three reconstructions' pop.  Judged
+on the floor too, that fix passed grab/deposit 101 of 104, hop/jog as stored 46, at their timing 38,
+'one' 9 and 33 of 82: it lifted gliding stance feet clear.  Planting the lower foot where it goes
+slower than the body passes over it or dips to its slowest: 100, 63, 60, 41 and 61; what fails is
+pop (+2-4 deg/frame on jog reconstructions' knees) and the 6/8 reconstructions' floor.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

@@ -294,3 +294,51 @@ def test_fix_adds_no_pop_to_hop_jog_actor_blends(hop_model, timing):
     assert max(added) <= 2.0
     # ... with the floor kept.
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
+
+
+
+def _lowest_toe(motion: Motion) -> np.ndarray:
+    """``(F,)`` height of the lowest toe point of either foot (the toe points motion_quality
+    measures)."""
+    from motion_tensor.quality import _rig, _weights
+    rig, skel = _rig(motion), motion.skeleton
+    up = "xyz".index(skel.up_axis)
+    positions = motion.positions(end_sites=rig.sites)
+    return np.min([np.einsum("pk,fkc->pfc", _weights(skel, side, rig.sites), positions)[..., up].min(axis=0)
+                   for side in rig.toes], axis=0)
+
+
+def _floor_share(motion: Motion, rest: float) -> float:
+    """Of the frames in which the root is not falling freely (vertical acceleration, low-passed
+    over 1/30 s, above -g/2), the share in which the lowest toe point is at most 2 cm above
+    ``rest``, the height toes rest at."""
+    from scipy.ndimage import gaussian_filter1d
+    up = "xyz".index(motion.skeleton.up_axis)
+    height = gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
+    supported = np.gradient(np.gradient(height)) * motion.fps ** 2 >= -0.5 * 9.81
+    return float(np.mean(_lowest_toe(motion)[supported] <= rest + 0.02))
+
+
+def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model):
+    # Truncated, a jog's stance foot glides at 0.3-0.9 m/s (the body passing over it at 1.3-2
+    # m/s): too fast for a contact, it was lifted clear with the swinging one, and 20/26 and
+    # 12/16 reconstructions of the jog spent as little as 0-27% of their supported frames with
+    # a toe on the floor against a median of 66% for the captures (each against the height its
+    # toes rest at): bodies that never touch down, which the toe speed near the floor counts as
+    # no skate (a foot held 3 cm up is never near the floor).
+    from motion_tensor.preprocess import resample
+    clips, model = hop_model
+    sources = [resample(c, fps=30.0) for c in clips]
+    rests = [float(np.percentile(_lowest_toe(c), 5)) for c in sources]
+    source = np.median([_floor_share(c, rest) for c, rest in zip(sources, rests)])
+    tensor = model.tensor
+    jog = [cell for cell in tensor.cells()
+           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
+    motions = [model.truncate({"frame": f, "dof": d}).reconstruct(cell)
+               for f, d in ((20, 26), (12, 16)) for cell in jog]
+    fixed = [fix_foot_skate(m) for m in motions]
+    assert min(_floor_share(f, np.median(rests)) for f in fixed) >= 0.5 * source
+    # ... and stand still there, by the measure that knows nothing of the fix's contacts.
+    speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
+    assert max(motion_quality(f).toe_speed_low for f in fixed) <= 1.2 * np.median(speeds)
+    assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01

@@ -5,7 +5,7 @@ hinge; the package notes give the whole of it."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d, maximum_filter1d, uniform_filter1d
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from ...errors import MotionTensorError
 from ...rotations import axis_angle_quat, quat_apply, quat_conjugate, quat_multiply, swing_between
@@ -15,7 +15,8 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
                      _with_ancestors)
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
-           "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING", "TOUCH_LIFT", "fix_foot_skate"]
+           "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING", "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE",
+           "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -52,6 +53,13 @@ HEIGHT_SMOOTHING = 1.0 / 30.0
 #: Gaussian's sigma).
 BODY_SMOOTHING = 0.05
 
+#: A foot no higher than the other and below this (m) ...
+STANCE_HEIGHT = RELEASE_HEIGHT
+#: ... stands while it goes slower than this share of the body's horizontal speed: in a gait
+#: the stance foot rests while the body passes over it and the swing foot goes at twice the
+#: body's speed.
+STANCE_SHARE = 0.7
+
 #: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
 KNEE_BEND = np.radians(10.0)
 
@@ -74,6 +82,13 @@ def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: fl
     speed = _touching_speed(feet, relative, fps)
     strict = (height < CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
     loose = (height < RELEASE_HEIGHT) & (speed < RELEASE_SPEED)
+    # A stance foot of a blurred motion (a truncated reconstruction, a blend) glides at 0.3-0.9
+    # m/s, too fast for a contact, while the body travels faster still and the other foot
+    # swings ahead at twice the body's speed: the lower foot, low, going slower than a share
+    # of the body's travel stands (lifted clear instead, such a body never touched down).
+    stance = _stance(feet, height, speed, fps)
+    strict |= stance
+    loose |= stance
     if given is not None:
         strict |= given.T & loose
     min_frames = max(1, int(round(MIN_CONTACT * fps)))
@@ -86,6 +101,27 @@ def _planted(feet: _Feet, heights: np.ndarray, given: np.ndarray | None, fps: fl
             if start - stop < gap and np.all(height[side, stop:start] < RELEASE_HEIGHT):
                 planted[side, stop:start] = True
     return planted
+
+
+def _stance(feet: _Feet, height: np.ndarray, speed: np.ndarray, fps: float) -> np.ndarray:
+    """``(2, F)`` bool: frames in which a foot carries the body by its gait: it is no higher than
+    the other foot (within :data:`CONTACT_HEIGHT`) and below :data:`STANCE_HEIGHT`, and it goes
+    slower than :data:`STANCE_SHARE` of the body's own horizontal speed (the hips' midpoint,
+    low-passed over :data:`BLEND_SECONDS`) or is at its slowest."""
+    hips = feet.leg_points[:, :, 0].mean(axis=1)
+    if len(hips) < 2:
+        return np.zeros_like(height, dtype=bool)
+    travel = np.linalg.norm(_horizontal(feet, np.gradient(hips, axis=0)), axis=-1) * fps
+    travel = gaussian_filter1d(travel, BLEND_SECONDS * fps, mode="nearest")
+    lower = (height <= height[::-1] + CONTACT_HEIGHT) & (height < STANCE_HEIGHT)
+    # Or its slowest moment, below a contact's release speed and a dip (at most STANCE_SHARE of
+    # its speed within MIN_SWING either side): a hop's feet glide at 0.3-0.6 m/s through their
+    # landing while the body hardly travels.  Feet gliding on at one speed never dip: no step.
+    blend = max(1, int(round(BLEND_SECONDS * fps)))
+    slowest = speed <= minimum_filter1d(speed, 2 * blend + 1, axis=-1, mode="nearest")
+    dip = speed <= STANCE_SHARE * maximum_filter1d(speed, 2 * int(round(MIN_SWING * fps)) + 1,
+                                                   axis=-1, mode="nearest")
+    return lower & ((speed < STANCE_SHARE * travel) | (slowest & dip & (speed < RELEASE_SPEED)))
 
 
 def _smoothstep(u: np.ndarray) -> np.ndarray:
