@@ -54,7 +54,10 @@ contacts of at most 0.1 s held a frame before and after: grab/deposit 102 of 104
 on the floor too, that fix passed grab/deposit 101 of 104, hop/jog as stored 46, at their timing 38,
 'one' 9 and 33 of 82: it lifted gliding stance feet clear.  Planting the lower foot where it goes
 slower than the body passes over it or dips to its slowest: 100, 63, 60, 41 and 61; what fails is
-pop (+2-4 deg/frame on jog reconstructions' knees) and the 6/8 reconstructions' floor.
+pop (+2-4 deg/frame on jog reconstructions' knees) and the 6/8 reconstructions' floor.  With the
+knee's correction turning it no faster than the motion's own p99 pop where its own motion does not:
+103, 65, 64, 42 and 63; what fails is the 6/8 reconstructions' floor (and their hips' pop) and
+the jog reconstructions' toe speed on one reference.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

@@ -342,3 +342,22 @@ def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model):
     speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
     assert max(motion_quality(f).toe_speed_low for f in fixed) <= 1.2 * np.median(speeds)
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
+
+
+@pytest.mark.parametrize("timing", [False, True], ids=["as stored", "own timing"])
+def test_fix_adds_no_pop_to_jog_reconstructions(hop_model, timing):
+    # A 20/26 jog reconstruction's landing foot is held while it still travels, and the swing
+    # between two holds carries a world shift that the folding leg turns into a knee correction
+    # going from +17 to -9 deg: the knee popped 2-2.6 deg/frame above the unfixed motion's.
+    from motion_tensor.tensor.timing import retime
+    _, model = hop_model
+    tensor = model.tensor
+    truncated = model.truncate({"frame": 20, "dof": 26})
+    jog = [cell for cell in tensor.cells()
+           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
+    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+               if timing else truncated.reconstruct(cell) for cell in jog]
+    fixed = [fix_foot_skate(m) for m in motions]
+    added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(motions, fixed)]
+    assert max(added) <= 2.0
+    assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01

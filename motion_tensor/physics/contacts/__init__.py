@@ -27,7 +27,8 @@ travel over it (as they move once shifted) clear of it, and solves the legs by t
 hinge when it has one rotation channel (never past straight).  The root keeps
 its path across the floor: held feet never pull the body back; where a leg
 cannot reach, the body sinks a little, then the foot is released smoothly.
-Every correction fades in and out over :data:`BLEND_SECONDS`.  Only the hip,
+Every correction fades in and out over :data:`BLEND_SECONDS`, and a knee's correction
+turns it no faster than the motion's own p99 pop wherever its own motion does not.  Only the hip,
 knee and ankle rotations and the root translation change; the feet keep their
 world orientation and the upper body its joint rotations.
 

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from ...errors import MotionTensorError
-from ...rotations import axis_angle_quat, quat_apply, quat_conjugate, quat_multiply, swing_between
+from ...rotations import axis_angle_quat, quat_angle, quat_apply, quat_conjugate, quat_multiply, swing_between
 from ...skeleton import Motion, Skeleton
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT, RELEASE_SPEED, Floor, _Feet,
                      _checked_contacts, _contact_points, _feet, _horizontal, _hysteresis, _runs, _touching_speed,
@@ -263,6 +263,47 @@ def _low_passed_turn(turn, planted, flexion_now, flexion_sign, fps):
     return free * smooth + (1.0 - free) * turn
 
 
+def _own_pop(motion: Motion) -> float:
+    """The motion's own p99 pop (radians per frame): per frame the largest local rotation
+    change over the joints, as :func:`motion_tensor.quality.motion_quality` measures it."""
+    if motion.n_frames < 2:
+        return 0.0
+    q = motion.rotations
+    return float(np.percentile(quat_angle(q[1:], q[:-1]).max(axis=1), 99))
+
+
+def _rate_limited_turn(turn: np.ndarray, flexion_now: np.ndarray, flexion_sign: float,
+                       budget: float) -> np.ndarray:
+    """The knee turns nearest ``turn`` (radians, ``(F,)``) with which the knee, turning by
+    them on top of its own flexion ``flexion_now``, goes no faster than ``budget`` radians
+    per frame where its own motion does not (else no faster than that): a foot held from a
+    landing that still travels, or a world shift a folding leg turns into a swinging knee
+    correction, popped the knee 2-4 deg/frame above the unfixed motion's (issue 22 §1).
+
+    Per frame the knee's flexion may change by its own step ``own`` plus at most ``cap =
+    max(budget, |own|)`` either way.  Of the curves keeping to that, the least one never
+    below ``turn`` and the greatest one never above it meet wherever ``turn`` keeps to it
+    already; their mean keeps to it too, within half their gap of ``turn``.
+    """
+    if len(turn) < 2:
+        return turn
+    own = flexion_sign * np.diff(flexion_now)
+    own = (own + np.pi) % (2 * np.pi) - np.pi
+    cap = np.maximum(budget, np.abs(own))
+    # How far the flexion's correction may rise and fall from the first frame on; the turn
+    # is the correction times the sign, so a negative sign swaps the two.
+    rise = np.concatenate([[0.0], np.cumsum(cap - own)])
+    fall = np.concatenate([[0.0], np.cumsum(cap + own)])
+    if flexion_sign < 0:
+        rise, fall = fall, rise
+    later = np.arange(len(turn))[:, None] > np.arange(len(turn))[None, :]   # [t, s]: t after s
+    # Most the turn at t can exceed the turn at s by: rising from s to t, or falling from t to s.
+    room = np.where(later, rise[:, None] - rise[None, :], fall[None, :] - fall[:, None])
+    upper = (turn[None, :] + room).min(axis=1)
+    lower = (turn[None, :] - room.T).max(axis=1)
+    return 0.5 * (upper + lower)
+
+
 def _soft_reach(goal: np.ndarray, own: np.ndarray, reach: np.ndarray) -> np.ndarray:
     """Hip-to-ankle vectors ``goal`` shortened where they would stretch the leg past its own
     extension ``|own|`` and near its length ``reach``: the extension beyond ``max(|own|,
@@ -387,6 +428,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
     hinges = _hinge_knees(skel, feet.legs)
     left = hips[0] - hips[1]                                          # (F, 3)
+    budget = _own_pop(motion)
     turns = []
     for side in range(2):
         knee = int(knee_joints[side])
@@ -421,6 +463,8 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
         angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
                            flexion_now, sign)
         angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
+        angle = _rate_limited_turn(angle, flexion_now, sign, budget)
+        angle = np.where(sign * (flexion_now + angle) >= 0.0, angle, -flexion_now)
         bend = axis_angle_quat(axis, angle)
         leg = quat_apply(bend, shank[side]) + thigh[side]
         turns.append((swing_between(leg, goals[side] - hips[side]), bend))
