@@ -87,7 +87,6 @@ STOPS = [
     ("motion_tensor.tensor.model", "retime", "timing blend"),
     ("operators.work.synthesis", "at_rate", "scene-rate resampling"),
     ("operators.work.synthesis", "source_frames", "source frames"),
-    ("operators.work.synthesis", "overwrite_action_values", "key writing"),
     ("operators.work.synthesis", "write_action", "key writing"),
     ("operators.work.synthesis", "show_estimated_error", "estimated error"),
     ("operators.work.synthesis", "show_quality", "quality line"),

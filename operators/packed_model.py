@@ -64,6 +64,7 @@ def store_model(scene, model) -> str:
     set_model_bytes(scene, data)
     scene.motion_tensor.model_hash = digest
     _models[digest] = model
+    _working.clear()  # its full-rank entry is the model itself: this one from now on
     _unreadable.pop(digest, None)
     return digest
 
@@ -111,18 +112,17 @@ def scene_ranks(scene, compare: bool = False) -> dict:
 
 
 def working_model(scene, ranks: dict | None = None):
-    """The scene's model truncated to ``ranks`` (default: the Model panel's), cached."""
-    model = scene_model(scene)
+    """The scene's model truncated to ``ranks`` (default: the Model panel's), cached per content hash and
+    ranks (the full-rank model itself at the full ranks), so that a slider's move looks it up by the ranks."""
     ranks = scene_ranks(scene) if ranks is None else ranks
-    full = model.ranks
-    wanted = {m: int(r) for m, r in ranks.items() if int(r) != full.get(m)}
-    if not wanted:
-        return model
-    key = (scene.motion_tensor.model_hash, tuple(sorted(wanted.items())))
+    key = (scene.motion_tensor.model_hash, tuple(sorted((m, int(r)) for m, r in ranks.items())))
     if key not in _working:
+        model = scene_model(scene)
+        full = model.ranks
+        wanted = {m: r for m, r in key[1] if r != full.get(m)}
         if len(_working) > 32:  # ranks change with every slider drag: keep the cache small
             _working.clear()
-        _working[key] = model.truncate(wanted)
+        _working[key] = model.truncate(wanted) if wanted else model
     return _working[key]
 
 

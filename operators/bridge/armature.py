@@ -23,6 +23,11 @@ _QUATERNION = bpy.types.PoseBone.bl_rna.properties["rotation_mode"].enum_items["
 #: Skeleton -> its fingerprint: skeletons are values (the core never changes one in place), and a
 #: slider's every move asks whether the target was built for the model's skeleton.
 _fingerprints: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: (armature object, its data, derivation, arguments) -> (the bones' rest matrices as read, what was derived):
+#: see :func:`from_rest_pose`.
+_from_rest: dict = {}
+#: Derivations kept at most: a slider moves over two or three armatures (the synthesis target, the rig).
+_FROM_REST_KEPT = 64
 
 
 def skeleton_to_json(skeleton: Skeleton) -> str:
@@ -94,6 +99,23 @@ def bone_matrices(bones, attribute: str = "matrix_local") -> np.ndarray:
     flat = np.empty(len(bones) * 16, dtype=np.float32)
     bones.foreach_get(attribute, flat)
     return flat.reshape(-1, 4, 4).transpose(0, 2, 1).astype(float)  # foreach_get is column-major
+
+
+def from_rest_pose(obj, derive, *args):
+    """``derive(obj, *args)``, something worked out from the armature's rest pose (its bones' rest
+    matrices, names, tree), kept while the rest matrices stand: the rest pose does not change while the
+    sliders move, so each move reads one array of them (one ``foreach_get``) and derives nothing again.
+    ``args`` are hashable (skeletons by identity: the core never changes one in place)."""
+    bones = obj.data.bones
+    rest = np.empty(16 * len(bones), dtype=np.float32)
+    bones.foreach_get("matrix_local", rest)
+    key = (obj.name, obj.data.as_pointer(), derive, args)
+    kept = _from_rest.get(key)
+    if kept is None or kept[0] != rest.tobytes():
+        if len(_from_rest) >= _FROM_REST_KEPT:
+            _from_rest.clear()
+        kept = _from_rest[key] = (rest.tobytes(), derive(obj, *args))
+    return kept[1]
 
 
 def _bone_tails(skeleton: Skeleton, heads: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import bpy
 import numpy as np
@@ -32,23 +33,41 @@ from ...motion_tensor.rotations import (
     make_continuous, matrix_to_quat, quat_conjugate, quat_multiply, quat_normalize, quat_to_matrix,
 )
 from ...motion_tensor.skeleton import Motion, Skeleton
-from ..names import FPS_PROPERTY, SKELETON_ID_PROPERTY
+from ..names import FPS_PROPERTY, SKELETON_ID_PROPERTY, TIMING_PROPERTY
 from ..scene_change import scene_rate
-from .armature import bone_matrices, built_for, skeleton_fingerprint, skeleton_of
+from .armature import bone_matrices, built_for, from_rest_pose, skeleton_of
 from .axes import axis_matrix
-from .keys import action_channels, action_curves, bone_path, frame_keys, layout_curves, sampled, write_curves
-from .timing import even_step, key_times, sample_frames, store_timing, stored_timing
+from .keys import action_curves, bone_path, sampled, write_curves
+from .timing import even_step, key_times, sample_frames, stored_timing
 
 #: Float64 values per block of joints whose rotations are converted together (256 kB, cache sized).
 _BLOCK_VALUES = 1 << 15
 
 
-def _bone_turns(obj, skeleton: Skeleton, axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint: ``c_j = a^* b_j`` (4,) and the rest rotation matrix ``R_j`` (3, 3), skeleton order
-    (``axes``: the skeleton's :func:`.axes.axis_matrix`)."""
+class _BoneRest(NamedTuple):
+    """What keying and reading a motion of ``skeleton`` on an armature MotionTensor made takes from its
+    rest pose, per joint in skeleton order (see the module notes)."""
+
+    axes: np.ndarray  # (3, 3) the skeleton's axes in Blender's, :func:`.axes.axis_matrix`
+    to_bone: np.ndarray  # (J, 4) c_j = a^* b_j
+    rest: np.ndarray  # (J, 3, 3) the bone's rest rotation R_j
+    turns: np.ndarray  # (J, 3, 3) c_j^*: q_basis = c^* L c keeps L's w and turns L's vector part by it
+    heads: np.ndarray  # (J, 3) the rest joint origins in Blender's axes
+
+
+def _bone_rest(obj, skeleton: Skeleton) -> _BoneRest:
+    """:class:`_BoneRest` of ``obj``'s bones for ``skeleton``'s joints."""
+    axes = axis_matrix(skeleton.up_axis)
     bones = obj.data.bones
     rest = bone_matrices(bones)[[bones.find(n) for n in skeleton.names], :3, :3]
-    return quat_multiply(quat_conjugate(matrix_to_quat(axes)), matrix_to_quat(rest)), rest
+    to_bone = quat_multiply(quat_conjugate(matrix_to_quat(axes)), matrix_to_quat(rest))
+    return _BoneRest(axes, to_bone, rest, quat_to_matrix(quat_conjugate(to_bone)), skeleton.rest_positions() @ axes.T)
+
+
+def _keyed_rest(obj, skeleton: Skeleton) -> _BoneRest | None:
+    """:func:`_bone_rest` for keying (kept per rest pose by :func:`.armature.from_rest_pose`), None when
+    ``obj`` was not built for ``skeleton``."""
+    return _bone_rest(obj, skeleton) if built_for(obj, skeleton) else None
 
 
 @functools.lru_cache(maxsize=16)
@@ -63,17 +82,7 @@ def _channel_layout(names: tuple, animated_offsets: tuple) -> list[tuple[str, in
     return layout
 
 
-def _animated_offsets(motion: Motion) -> tuple[bool, ...]:
-    """Per joint, whether it gets location curves: the root, and joints whose offset the clip moves."""
-    skeleton = motion.skeleton
-    animated = np.zeros(skeleton.n_joints, dtype=bool)
-    animated[0] = True
-    if motion.offsets is not None:
-        animated[1:] = np.abs(motion.offsets[:, 1:] - skeleton.offsets[1:]).max(axis=(0, 2)) > 1e-9
-    return tuple(animated.tolist())
-
-
-def _curve_values(motion: Motion, obj, animated: tuple):
+def _curve_values(motion: Motion, bone_rest: _BoneRest, animated: tuple):
     """The values ``(F,)`` of each F-curve of the clip's :func:`_channel_layout`, in order.
 
     Rotations are converted a block of joints at a time, as many as fit in
@@ -82,11 +91,7 @@ def _curve_values(motion: Motion, obj, animated: tuple):
     temporaries stay in cache, and small however long the clip).
     """
     skeleton = motion.skeleton
-    axes = axis_matrix(skeleton.up_axis)
-    to_bone, rest = _bone_turns(obj, skeleton, axes)
-    # q_basis = c^* L c keeps L's w and turns L's vector part by c^*
-    turns = quat_to_matrix(quat_conjugate(to_bone))
-    heads = skeleton.rest_positions() @ axes.T  # in Blender's axes
+    axes, _, rest, turns, heads = bone_rest
     per_block = max(1, _BLOCK_VALUES // (4 * motion.n_frames))
     for first in range(0, skeleton.n_joints, per_block):
         joints = slice(first, min(first + per_block, skeleton.n_joints))
@@ -106,10 +111,6 @@ def _curve_values(motion: Motion, obj, animated: tuple):
             yield from basis[:, j - first].T
 
 
-def _not_built_for(obj, motion: Motion) -> ValueError:
-    return ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
-
-
 def write_action(obj, motion: Motion, action=None, name: str | None = None, progress=None, frames=None):
     """Key ``motion`` on the armature ``obj`` (made for its skeleton) and assign the Action.
 
@@ -122,7 +123,9 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
         Rewrite this Action instead of making a new one.  When it already
         holds this layout (e.g. a slider rewriting the same synthesized
         clip) its F-curves are kept and their keys overwritten in place (added
-        or removed when the frame count changed), the fast path.
+        or removed when the frame count changed), the fast path
+        (:func:`.keys.write_curves`); what the armature's rest pose gives is
+        worked out once per rest pose (:func:`.armature.from_rest_pose`).
     name : str, optional
         Name of a new Action (default ``motion.name``).
     progress : callable, optional
@@ -138,50 +141,29 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
         Keyed on ``frames`` (linear), with a manual frame range (first key to last) and fake user
         (clips must outlive being unassigned), assigned to ``obj``; it records ``motion.fps``.
     """
-    if not built_for(obj, motion.skeleton):
-        raise _not_built_for(obj, motion)
-    animated = _animated_offsets(motion)
-    layout = _channel_layout(tuple(motion.skeleton.names), animated)
-    action = write_curves(obj, action, name or motion.name or "motion", layout, _curve_values(motion, obj, animated),
-                          motion.n_frames, progress, frames)
+    skeleton = motion.skeleton
+    bone_rest = from_rest_pose(obj, _keyed_rest, skeleton)
+    if bone_rest is None:
+        raise ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
+    # location curves: the root's, and those of joints whose offset the clip moves
+    animated = np.zeros(skeleton.n_joints, dtype=bool)
+    animated[0] = True
+    if motion.offsets is not None:
+        animated[1:] = np.abs(motion.offsets[:, 1:] - skeleton.offsets[1:]).max(axis=(0, 2)) > 1e-9
+    animated = tuple(animated.tolist())
+    layout = _channel_layout(tuple(skeleton.names), animated)
+    action = write_curves(obj, action, name or motion.name or "motion", layout,
+                          _curve_values(motion, bone_rest, animated), motion.n_frames, progress, frames)
     action[FPS_PROPERTY] = motion.fps
-    action[SKELETON_ID_PROPERTY] = skeleton_fingerprint(motion.skeleton)
-    store_timing(action, motion)
+    action[SKELETON_ID_PROPERTY] = obj.data[SKELETON_ID_PROPERTY]  # the skeleton's: built for it
+    # a retimed motion's timing, so that reading the Action knows which source frame each key plays
+    # (e.g. a timing blend's contacts); a stale one dropped
+    timing = motion.metadata.get("timing")
+    if timing is not None:
+        action[TIMING_PROPERTY] = {"duration": timing.duration, "frame_positions": timing.frame_positions.tolist()}
+    elif TIMING_PROPERTY in action:
+        del action[TIMING_PROPERTY]
     return action
-
-
-def overwrite_action_values(obj, motion: Motion, action) -> bool:
-    """Overwrite the key values of an Action :func:`write_action` keyed for the same layout, in place.
-
-    The fast path of a slider: one ``foreach_set('co')`` per F-curve on the whole frames ``1 .. F``
-    (the Actions of the scene's frames: a synthesis, a rig's), linear interpolation left as it is,
-    no curve made or removed.
-    Returns ``False`` (and changes nothing) when the Action's F-curves do not
-    hold this motion's layout and frame count; :func:`write_action` then
-    rewrites it in full.
-    """
-    if not built_for(obj, motion.skeleton):
-        raise _not_built_for(obj, motion)
-    channels, _ = action_channels(action)
-    if channels is None:
-        return False
-    animated = _animated_offsets(motion)
-    layout = _channel_layout(tuple(motion.skeleton.names), animated)
-    fcurves = layout_curves(channels, layout)
-    n_frames = motion.n_frames
-    if len(fcurves) != len(layout) or any(
-            (fc.data_path, fc.array_index, len(fc.keyframe_points)) != (path, index, n_frames)
-            for fc, (path, index, _) in zip(fcurves, layout)):
-        return False
-    keys = frame_keys(n_frames)
-    for fcurve, curve_values in zip(fcurves, _curve_values(motion, obj, animated)):
-        keys[:, 1] = curve_values
-        fcurve.keyframe_points.foreach_set("co", keys.ravel())
-    store_timing(action, motion)
-    # foreach_set bypasses RNA updates: tag the Action's animation so every user re-evaluates
-    # (tagging the object instead is not reliable on Blender 4.2).
-    action.update_tag(refresh={'TIME'})
-    return True
 
 
 def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
@@ -215,8 +197,7 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
     on_keys = len(times) == 1 or even_step(times) is not None
     fps = recorded if recorded and on_keys else scene_rate(bpy.context.scene) / step
     n_frames, n_joints = len(frames), skeleton.n_joints
-    axes = axis_matrix(skeleton.up_axis)
-    to_bone, rest = _bone_turns(obj, skeleton, axes)
+    axes, to_bone, rest, _, heads = _bone_rest(obj, skeleton)  # a skeleton read anew: nothing to keep
     basis = np.tile([1.0, 0.0, 0.0, 0.0], (n_frames, n_joints, 1))
     locations = np.zeros((n_frames, n_joints, 3))
     has_location = np.zeros(n_joints, dtype=bool)
@@ -230,7 +211,6 @@ def motion_from_action(obj, action=None, name: str | None = None) -> Motion:
             has_location[j] = True
     local = quat_multiply(quat_multiply(to_bone, quat_normalize(basis)), quat_conjugate(to_bone))
     # inverse of the root location R_0^T (A t - h_0), taking the head from the exact skeleton
-    heads = skeleton.rest_positions() @ axes.T
     root_translation = (heads[0] + locations[:, 0] @ rest[0].T) @ axes
     offsets = None
     if np.any(has_location[1:]):

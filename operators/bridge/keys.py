@@ -107,17 +107,20 @@ def rewrite_keys(fcurve, keys: np.ndarray) -> None:
     """``keys`` (N, 2), frames increasing, as ``fcurve``'s N linear keys, in place (e.g. every slider move).
 
     Keys are added or cleared to make N (clearing is one C call; removing the surplus one by one costs
-    a call per key).  No ``fcurve.update()``: with frames in order it would only recompute the Bezier
-    handles, which linear keys do not use and Blender's editors recompute when they make keys Bezier
-    or move them.
+    a call per key), and then all made linear; the same count keeps the keys' interpolation (linear
+    as written: a slider's move sets ``co`` alone).  No ``fcurve.update()``: with frames in order it
+    would only recompute the Bezier handles, which linear keys do not use and Blender's editors
+    recompute when they make keys Bezier or move them.
     """
     points = fcurve.keyframe_points
+    resized = len(points) != len(keys)
     if len(points) > len(keys):
         points.clear()
     if len(points) < len(keys):
         points.add(len(keys) - len(points))
     points.foreach_set("co", np.ascontiguousarray(keys, dtype=np.float32).ravel())
-    points.foreach_set("interpolation", np.full(len(keys), _LINEAR, dtype=np.int32))
+    if resized:
+        points.foreach_set("interpolation", np.full(len(keys), _LINEAR, dtype=np.int32))
 
 
 def frame_keys(n_frames: int, frames: np.ndarray | None = None) -> np.ndarray:
@@ -149,16 +152,6 @@ def remove_curve(action, data_path: str) -> None:
         channels.fcurves.remove(stale)
 
 
-def layout_curves(channels, layout) -> list:
-    """The channels' F-curves but custom-property curves keyed after a bone ``layout``'s (a synthesis'
-    estimated error on its target), which rewriting the motion in place keeps."""
-    fcurves = list(channels.fcurves)
-    extra = fcurves[len(layout):]
-    if all(fc.data_path.startswith('["') for fc in extra) and not any(p.startswith('["') for p, _, _ in layout):
-        return fcurves[:len(layout)]
-    return fcurves
-
-
 def write_curves(obj, action, name: str, layout, values, n_frames: int, progress=None, frames=None):
     """Key ``values`` (an ``(F,)`` array per F-curve of ``layout``, ``(data_path, index, group)``) on
     ``action`` (new when ``None``) and assign the Action to ``obj``.
@@ -167,6 +160,11 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
     whole frames from :data:`FRAME_START`, or ``frames`` (F,) increasing (a clip's captured frames at
     their times, fractional), linear either way.  The Action gets a manual frame range, its first key
     to its last, and a fake user (clips must outlive being unassigned).
+
+    An Action holding the layout's curves is rewritten in place, the one way every Action is rewritten
+    (a slider's every move on the synthesis target and on the user's rig): its curves and groups kept,
+    their keys overwritten (resized when the key count changed: a timing blend's duration moving with
+    a slider), custom-property curves keyed after the layout's (a synthesis' estimated error) kept.
     """
     keys = frame_keys(n_frames, frames)
     whole = frames is None
@@ -178,11 +176,12 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
             action.id_root = 'OBJECT'
     try:
         channels, slot = action_channels(action, create=True)
-        # Same curves with another key count (a timing blend's duration moving with a slider): keep
-        # the curves and resize their keys, rather than remake every curve and group.
         # Blender files a new curve of an existing group with that group's curves, so the curves may
         # stand in another order than the layout's (a rig's switch keyed on a bone also turned).
-        fcurves = layout_curves(channels, layout)
+        fcurves = list(channels.fcurves)
+        extra = fcurves[len(layout):]
+        if all(fc.data_path.startswith('["') for fc in extra) and not any(p.startswith('["') for p, _, _ in layout):
+            fcurves = fcurves[:len(layout)]  # custom-property curves keyed after the bones' stay
         by_channel = {(fc.data_path, fc.array_index): fc for fc in fcurves}
         in_place = len(by_channel) == len(fcurves) == len(layout) and all((p, i) in by_channel for p, i, _ in layout)
         if not in_place:
@@ -203,13 +202,20 @@ def write_curves(obj, action, name: str, layout, values, n_frames: int, progress
                 progress(done / len(layout))
         if not in_place:  # the channels hold only the new curves: give them the user's smoothing
             channels.fcurves.foreach_set("auto_smoothing", np.full(len(layout), _user_smoothing(), np.int32))
-        action.use_frame_range = True
-        action.frame_start = float(keys[0, 0]) if n_frames else FRAME_START
-        action.frame_end = max(float(keys[-1, 0]) if n_frames else FRAME_START, action.frame_start + 1.0)
+        start = float(keys[0, 0]) if n_frames else FRAME_START
+        end = max(float(keys[-1, 0]) if n_frames else FRAME_START, start + 1.0)
+        if not action.use_frame_range or tuple(action.frame_range) != (start, end):
+            action.use_frame_range = True
+            action.frame_start, action.frame_end = start, end
         animation = obj.animation_data or obj.animation_data_create()
-        animation.action = action
-        if slot is not None:
+        # Assigned only when it is not (assigning rebuilds the scene's relations), and re-evaluated:
+        # foreach_set bypasses RNA updates (tagging the object is not reliable on Blender 4.2).
+        if animation.action != action:
+            animation.action = action
+        if slot is not None and animation.action_slot != slot:
             animation.action_slot = slot
+        if in_place:
+            action.update_tag(refresh={'TIME'})
     except BaseException:
         if created:
             bpy.data.actions.remove(action)

@@ -18,7 +18,7 @@ from ...motion_tensor.root_motion import root_motion
 from ...motion_tensor.rotations import make_continuous, matrix_to_quat, quat_conjugate, quat_multiply
 from ..names import OBJECT_BASE_PROPERTY, OBJECT_TRANSFORMS_GROUP
 from .axes import axis_matrix
-from .clip_actions import overwrite_action_values
+from .clip_actions import write_action
 from .keys import action_channels, frame_keys, make_fcurve, rewrite_keys
 from .rig_actions import rotation_curves
 
@@ -70,13 +70,13 @@ def key_object_motion(obj, action, split, base: np.ndarray) -> None:
 def split_on_clip_armature(obj, action, motion, mode: str):
     """``motion``, keyed on ``obj`` (an armature MotionTensor made) in ``action`` by
     :func:`.clip_actions.write_action`, with its root motion split by ``mode``
-    (:func:`~motion_tensor.root_motion.root_motion`): the bones' keys overwritten in place (the
+    (:func:`~motion_tensor.root_motion.root_motion`): the bones' keys rewritten in place by it (the
     Action's other curves kept), the object's travel keyed or the object put back at its base.
     Returns the :class:`~motion_tensor.root_motion.RootMotion`."""
     base = object_base(obj)
     split = root_motion(motion, mode)
-    if mode != "KEEP" and not overwrite_action_values(obj, split.motion, action):
-        raise ValueError(f"action {action.name!r} does not hold {motion.name!r}'s keys on {obj.name!r}")
+    if mode != "KEEP":
+        write_action(obj, split.motion, action=action)
     key_object_motion(obj, action, split, base)
     return split
 

@@ -17,7 +17,7 @@ from ...motion_tensor.rotations import (
 )
 from ...motion_tensor.skeleton import Motion, Skeleton
 from ..names import FPS_PROPERTY
-from .armature import bone_matrices
+from .armature import bone_matrices, from_rest_pose
 from .keys import action_curves, bone_path, sampled, write_curves
 from .timing import action_rate
 
@@ -97,8 +97,9 @@ def armature_skeleton(obj, joints=None, stand_ins=None) -> Skeleton:
                     metadata={"source": obj.name, "format": "blender armature"})
 
 
-def _rest_turns(obj, bone_names: list[str]) -> np.ndarray:
-    """Rest rotations of bones as quaternions, (J, 4), armature space."""
+def _rest_turns(obj, bone_names: tuple) -> np.ndarray:
+    """Rest rotations of bones as quaternions, (J, 4), armature space (kept by
+    :func:`.armature.from_rest_pose`)."""
     bones = obj.data.bones
     return matrix_to_quat(bone_matrices(bones)[[bones.find(n) for n in bone_names], :3, :3])
 
@@ -152,7 +153,7 @@ def write_rig_action(obj, motion: Motion, controls=None, action=None, name: str 
         raise ValueError(f"armature {obj.name!r} has no bones {', '.join(missing)}")
     joints = [j for j, n in enumerate(skeleton.names) if n in controls]
     bone_names = [controls[skeleton.names[j]] for j in joints]
-    rest = _rest_turns(obj, bone_names)
+    rest = from_rest_pose(obj, _rest_turns, tuple(bone_names))
     local = motion.rotations[:, joints]
     basis = quat_multiply(quat_multiply(quat_conjugate(rest), local), rest)
     rotations = dict(zip(bone_names, np.swapaxes(basis, 0, 1)))
@@ -212,7 +213,7 @@ def rig_motion_from_action(obj, skeleton: Skeleton, controls=None, action=None, 
     frames = whole_frames if frames is None else np.asarray(frames, dtype=float)
     joints = [j for j, n in enumerate(skeleton.names) if n in controls]
     bone_names = [controls[skeleton.names[j]] for j in joints]
-    rest = _rest_turns(obj, bone_names)
+    rest = from_rest_pose(obj, _rest_turns, tuple(bone_names))
     local = np.tile([1.0, 0.0, 0.0, 0.0], (len(frames), skeleton.n_joints, 1))
     root_translation = np.repeat(skeleton.offsets[:1], len(frames), axis=0)
     for k, (j, bone) in enumerate(zip(joints, bone_names)):

@@ -86,18 +86,8 @@ def sample_frames(times: np.ndarray) -> tuple[np.ndarray, float]:
     return np.arange(np.floor(times[0]), np.ceil(times[-1]) + 1.0), 1.0
 
 
-def store_timing(action, motion: Motion) -> None:
-    """Keep a retimed motion's timing on its Action (:data:`TIMING_PROPERTY`), or drop a stale one, so that
-    reading the Action knows which source frame each key plays (e.g. a timing blend's contacts)."""
-    timing = motion.metadata.get("timing")
-    if timing is not None:
-        action[TIMING_PROPERTY] = {"duration": timing.duration, "frame_positions": timing.frame_positions.tolist()}
-    elif TIMING_PROPERTY in action:
-        del action[TIMING_PROPERTY]
-
-
 def stored_timing(action, n_frames: int) -> Timing | None:
-    """The timing :func:`store_timing` kept on ``action``, while its key count is still ``n_frames``
+    """The timing :func:`.clip_actions.write_action` kept on ``action``, while its key count is still ``n_frames``
     (not when the keys were edited), else None."""
     timing = action.get(TIMING_PROPERTY)
     if timing is None or len(timing["frame_positions"]) != n_frames:

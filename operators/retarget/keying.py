@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 
+from ..bridge.armature import from_rest_pose
 from ..bridge.keys import action_channels
 from ..bridge.rig_actions import write_rig_action
 from . import rigify, rigify_solve
@@ -16,19 +17,26 @@ NAME_BYTES = 63
 
 
 def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None, rigify_ik: bool = False):
-    """Key the retargeted ``result`` (mapped joints and the root) on ``target``: ``(Action, one line
-    saying which bones took the keys and why)``.  A generated Rigify rig's legs and arms are keyed in
-    IK with ``rigify_ik``; ``view_layer`` evaluates it once to find how its controls set its bones."""
+    """Key the retargeted ``result`` (mapped joints and the root) on ``target``: ``(Action, what took the
+    keys)`` (:func:`keyed_summary` says it in a line).  A generated Rigify rig's legs and arms are keyed
+    in IK with ``rigify_ik``; ``view_layer`` evaluates it once to find how its controls set its bones."""
     keyed = set(pairs.values()) | {result.skeleton.names[0]}  # the mapped joints and the root take keys
     joints = {n: n for n in result.skeleton.names if n in keyed}
-    if rigify.is_generated_rig(target):
+    if from_rest_pose(target, rigify.is_generated_rig):
         skeleton = result.skeleton
-        plan = rigify.plan(target, skeleton, list(joints), rigify_ik)
+        plan = from_rest_pose(target, rigify.plan, skeleton, tuple(joints), rigify_ik)
         relation = rigify_solve.relation(view_layer, target, plan, skeleton.rest_positions())
         keys = rigify_solve.solve(relation, result)
-        return rigify.key_controls(target, keys, result.fps, action, name), rigify.summary(keys)
-    action = write_rig_action(target, result, joints, action=action, name=name)
-    return action, f"keys on its {len(joints)} mapped bones"
+        return rigify.key_controls(target, keys, result.fps, action, name), keys
+    return write_rig_action(target, result, joints, action=action, name=name), joints
+
+
+def keyed_summary(keyed) -> str:
+    """One line saying which bones took the keys :func:`key_retarget` wrote (``keyed``, what it returned)
+    and why."""
+    if isinstance(keyed, rigify_solve.Keys):
+        return rigify.summary(keyed)
+    return f"keys on its {len(keyed)} mapped bones"
 
 
 def shortened_name(text: str, limit: int = NAME_BYTES) -> str:

@@ -43,8 +43,6 @@ from .rigify_names import (
     ik_name, is_control, limb_of_master, org_name, pole_name, property_path, unnumbered,
 )
 
-#: (rig, its data, rest heads, skeleton, joints, IK) -> Plan: one rig is retargeted onto at a time.
-_plans: dict = {}
 _SAME_PLACE = 1e-4  # metres
 _SAME_DIRECTION = np.cos(np.radians(10.0))
 
@@ -192,20 +190,10 @@ def _root_control(obj, bone: str) -> str:
     return top
 
 
-def plan(obj, skeleton, joints, ik: bool = False) -> Plan:
+def plan(obj, skeleton, joints: tuple, ik: bool = False) -> Plan:
     """What keys pose ``joints`` (the mapped ones of the body ``skeleton``, named by DEF bones; the root
     joint's always) on the generated rig ``obj``, with the legs and arms in IK when ``ik``; made once
-    per rig, rest pose, joints and mode (every slider change asks again)."""
-    heads = np.empty(3 * len(obj.data.bones))
-    obj.data.bones.foreach_get("head_local", heads)
-    key = (obj.name, obj.data.as_pointer(), heads.tobytes(), skeleton.names, tuple(joints), ik)
-    if key not in _plans:
-        _plans.clear()
-        _plans[key] = _plan(obj, skeleton, joints, ik)
-    return _plans[key]
-
-
-def _plan(obj, skeleton, joints, ik: bool) -> Plan:
+    per rig, rest pose, joints and mode (:func:`..bridge.armature.from_rest_pose`)."""
     pose = obj.pose.bones
     rest = dict(zip(obj.data.bones.keys(), bone_matrices(obj.data.bones)))
     wanted = set(joints) | {skeleton.names[0]}

@@ -46,7 +46,8 @@ _RIGID = RIGID_SHARE * min(_PROBE_ANGLE / 2, _PROBE_MOVE)
 #: A pole's share of the rest bend direction: only a straight limb, which has no bend plane, takes it.
 _POLE_REST_SHARE = 1e-3
 
-#: (rig, its data, rest heads, the other bones' pose, plan) -> Relation: one rig is retargeted onto at a time.
+#: (rig, its data, plan by identity) -> (the plan, kept alive so that its id stays its own; which pose values are
+#: the unkeyed bones'; their pose as read; Relation): one rig is retargeted onto at a time.
 _relations: dict = {}
 
 
@@ -262,18 +263,25 @@ def _find(view_layer, obj, plan, rest_heads: np.ndarray) -> Relation:
 
 def relation(view_layer, obj, plan, rest_heads: np.ndarray) -> Relation:
     """The fixed transforms of ``plan`` on the generated rig ``obj`` (found on first use, then cached);
-    ``rest_heads`` (J, 3) are the body skeleton's joints at rest, armature space."""
+    ``rest_heads`` (J, 3) are the body skeleton's joints at rest, armature space.
+
+    ``plan`` stands for the rig's rest pose (:func:`.rigify.plan` is made once per rest pose): what
+    each change reads is the pose of the bones it does not key (the user's), in one ``foreach_get``."""
     pose = obj.pose.bones
-    keyed = {c.bone for c in plan.controls}
-    others = [i for i, name in enumerate(pose.keys()) if name not in keyed]
-    heads = np.empty(3 * len(obj.data.bones))
-    obj.data.bones.foreach_get("head_local", heads)
-    key = (obj.name, obj.data.as_pointer(), np.round(heads, 6).tobytes(),
-           np.round(bone_matrices(pose, "matrix_basis")[others], 6).tobytes(), plan)
-    if key not in _relations:
+    bases = np.empty(16 * len(pose), dtype=np.float32)
+    pose.foreach_get("matrix_basis", bases)
+    key = (obj.name, obj.data.as_pointer(), id(plan))
+    kept = _relations.get(key)
+    if kept is None:  # a new plan: which bones' pose it reads
+        keyed = {c.bone for c in plan.controls}
+        unkeyed = np.repeat([name not in keyed for name in pose.keys()], 16)
+    else:
+        unkeyed = kept[1]
+    posed = bases[unkeyed].tobytes()
+    if kept is None or kept[2] != posed:
         _relations.clear()
-        _relations[key] = _find(view_layer, obj, plan, rest_heads)
-    return _relations[key]
+        kept = _relations[key] = (plan, unkeyed, posed, _find(view_layer, obj, plan, rest_heads))
+    return kept[3]
 
 
 def _poles(relation_: Relation, world: np.ndarray, positions: np.ndarray) -> np.ndarray:

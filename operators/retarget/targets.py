@@ -17,13 +17,12 @@ import bpy
 import numpy as np
 
 from ...motion_tensor.skeleton import Skeleton
+from ..bridge.armature import from_rest_pose
 from ..bridge.rig_actions import armature_skeleton
 from ..packed_model import has_model
 from . import rigify
 from .rigify_names import FACE
 
-#: (rig, its data, bone count, rest heads) -> the rig's skeleton: one rig is retargeted onto at a time.
-_skeletons: dict = {}
 #: Rig skeleton -> (metres per unit, it in metres): the core keeps its retarget plans and foot rigs per
 #: Skeleton, so a rig in other units must stay one Skeleton while the sliders move.
 _in_metres: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -79,19 +78,16 @@ def _body_bones(obj) -> list[str]:
 
 
 def target_skeleton(obj) -> Skeleton:
-    """The target armature as a Skeleton (see the module notes), cached per rig and rest pose."""
-    bones = obj.data.bones
-    heads = np.empty(3 * len(bones))
-    bones.foreach_get("head_local", heads)
-    key = (obj.name, obj.data.as_pointer(), len(bones), np.round(heads, 6).tobytes())
-    if key not in _skeletons:
-        _skeletons.clear()
-        if rigify.is_generated_rig(obj):
-            deform, stand_ins = rigify.body_bones(obj)
-            _skeletons[key] = armature_skeleton(obj, {n: n for n in deform}, stand_ins)
-        else:
-            _skeletons[key] = armature_skeleton(obj, {n: n for n in _body_bones(obj)})
-    return _skeletons[key]
+    """The target armature as a Skeleton (see the module notes), made once per rig and rest pose
+    (:func:`..bridge.armature.from_rest_pose`)."""
+    return from_rest_pose(obj, _body_skeleton)
+
+
+def _body_skeleton(obj) -> Skeleton:
+    if rigify.is_generated_rig(obj):
+        deform, stand_ins = rigify.body_bones(obj)
+        return armature_skeleton(obj, {n: n for n in deform}, stand_ins)
+    return armature_skeleton(obj, {n: n for n in _body_bones(obj)})
 
 
 def metres_per_unit(scene, obj) -> float:

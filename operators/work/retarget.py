@@ -21,7 +21,7 @@ from ..bridge.rig_actions import rig_motion_from_action
 from ..bridge.timing import at_scene_rate
 from ..retarget import rigify
 from ..retarget.bone_maps import map_for, source_of_map, store_map
-from ..retarget.keying import key_retarget, push_to_nla, shortened_name
+from ..retarget.keying import key_retarget, keyed_summary, push_to_nla, shortened_name
 from ..retarget.targets import is_synthesis, metres_per_unit, playing_action, source_of, target_of, target_skeleton
 from ..retarget.transfer import feet_summary, retargeted, synthesis_contacts
 from ..scene_change import fit_scene_range, output_path
@@ -60,7 +60,7 @@ def retarget_onto(operator, context) -> None:
     settings.skate_before, settings.skate_after = (q.toe_speed_low or 0.0 for q in (before, after))
     settings.feet_summary = feet
     operator.report({'INFO'}, f"Retargeted {motion.n_frames} frames onto {target.name} as {action.name!r}"
-                              f" ({len(pairs)} bones mapped, {keyed}; {feet}{pushed})"
+                              f" ({len(pairs)} bones mapped, {keyed_summary(keyed)}; {feet}{pushed})"
                               + root_motion_clause(operator.root_motion))
     fit_scene_range(operator, scene, action)
 

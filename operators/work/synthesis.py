@@ -28,7 +28,7 @@ from ...motion_tensor.quality import motion_quality
 from ...motion_tensor.skeleton import Motion
 from ...motion_tensor.tensor.model import MotionModel
 from ..bridge.armature import built_for
-from ..bridge.clip_actions import overwrite_action_values, write_action
+from ..bridge.clip_actions import write_action
 from ..bridge.keys import key_curve, remove_curve
 from ..bridge.object_motion import root_motion_clause, split_on_clip_armature
 from ..names import CONFIDENCE_PROPERTY, LIVE_PROPERTY, RESULT_PROPERTY, WEIGHTS_PROPERTY
@@ -79,9 +79,7 @@ def keyed_synthesis(scene, target, action=None, name: str | None = None) -> Synt
         raise ValueError(f"all {' and '.join(zero)} weights are 0, which gives no motion (every joint at "
                          "its rest pose); give at least one entry of each mode a weight")
     motion = synthesis_at_scene_rate(scene, model, weights)
-    shown = target.animation_data.action if target.animation_data else None
-    if action is None or action != shown or not overwrite_action_values(target, motion, action):
-        action = write_action(target, motion, action=action, name=name or weights_name(weights))
+    action = write_action(target, motion, action=action, name=name or weights_name(weights))
     action[WEIGHTS_PROPERTY] = json.dumps({m: {str(k): v for k, v in e.items()} for m, e in weights.items()})
     synthesis = Synthesis(model, weights, motion, source_frames(motion, model.tensor.fps), action)
     show_estimated_error(scene, synthesis, target)
@@ -145,9 +143,11 @@ def show_estimated_error(scene, synthesis: Synthesis, target) -> np.ndarray | No
     return curve
 
 
-def _figure(value) -> float:
-    """A quality figure as the scene stores it: NaN for a measure the rig does not have ("n/a")."""
-    return float("nan") if value is None else float(value)
+#: The quality figures the scene keeps of a motion: (setting, motion_quality's field); NaN for a measure
+#: the rig does not have ("n/a").
+_QUALITY_FIGURES = (("max_pop", "max_pop"), ("p99_pop", "p99_pop"), ("jerk", "mean_jerk"),
+                    ("toe_speed", "toe_speed_low"), ("lowest_toe", "min_toe_height"))
+_NAN = float("nan")
 
 
 def clips_quality(scene, measured_for: str) -> None:
@@ -163,9 +163,9 @@ def clips_quality(scene, measured_for: str) -> None:
         weights = {mode: {label: float(label == labels[mode]) for label in tensor.labels[mode]}
                    for mode in tensor.natural_modes}
         qualities.append(motion_quality(synthesis_at_scene_rate(scene, model, weights)))
-    settings.clips_max_pop, settings.clips_p99_pop, settings.clips_jerk = (
-        max((_figure(getattr(q, name)) for q in qualities), default=float("nan"))
-        for name in ("max_pop", "p99_pop", "mean_jerk"))
+    for setting, field in _QUALITY_FIGURES[:3]:  # the pops and jerk
+        values = (getattr(q, field) for q in qualities)
+        setattr(settings, f"clips_{setting}", max((_NAN if v is None else float(v) for v in values), default=_NAN))
     settings.clips_quality_of = measured_for
 
 
@@ -180,10 +180,9 @@ def show_quality(scene, motion) -> None:
     quality = motion_quality(motion)
     settings = scene.motion_tensor
     settings.quality_frames = motion.n_frames
-    settings.quality_max_pop, settings.quality_p99_pop = _figure(quality.max_pop), _figure(quality.p99_pop)
-    settings.quality_jerk = _figure(quality.mean_jerk)
-    settings.quality_toe_speed = _figure(quality.toe_speed_low)
-    settings.quality_lowest_toe = _figure(quality.min_toe_height)
+    for setting, field in _QUALITY_FIGURES:
+        value = getattr(quality, field)
+        setattr(settings, f"quality_{setting}", _NAN if value is None else float(value))
     measured_for = f"{settings.model_hash} at {scene_rate(scene):.9g} fps, timing {settings.blend_timing}"
     if settings.clips_quality_of != measured_for:
         clips_quality(scene, measured_for)
