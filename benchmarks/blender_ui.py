@@ -79,25 +79,23 @@ RIGIFY_RETARGET_TARGET_S = 1.0
 ISSUE_27_BEFORE = {"no retarget target": "11.4 ms", "metarig, Fix Feet on": "35 ms",
                    "generated Rigify rig (FK)": "no live keys", "generated Rigify rig (IK)": "no IK keys",
                    "Retarget": "12.4 s"}
-#: The slider path's stops: (module below the package, attribute, stop).  Nested ones (the timing
-#: blend inside the synthesis) are subtracted from their caller in the report.
-STOPS = [
-    ("motion_tensor.tensor.model", "MotionModel.synthesize", "synthesis"),
-    ("motion_tensor.tensor.model", "blended_timing", "timing blend"),
-    ("motion_tensor.tensor.model", "retime", "timing blend"),
-    ("operators.work.synthesis", "at_rate", "scene-rate resampling"),
-    ("operators.work.synthesis", "source_frames", "source frames"),
-    ("operators.work.synthesis", "write_action", "key writing"),
-    ("operators.work.synthesis", "show_estimated_error", "estimated error"),
-    ("operators.work.synthesis", "show_quality", "quality line"),
-    ("operators.retarget.transfer", "synthesis_contacts", "contacts"),
-    ("operators.retarget.transfer", "_live_rig", "bone map, rig skeleton"),
-    ("operators.retarget.transfer", "retarget", "retarget"),
-    ("operators.retarget.transfer", "find_floor", "feet"),
-    ("operators.retarget.transfer", "floor_on_target", "feet"),
-    ("operators.retarget.transfer", "fix_foot_skate", "feet"),
-    ("operators.retarget.transfer", "key_retarget", "keying the target"),
-]
+#: The slider path's stops: stop -> the functions timed as it, "module below the package:attribute" (a
+#: module's own name for what it imports).  Nested ones (the timing blend inside the synthesis) are
+#: subtracted from their caller in the report.
+STOPS = {
+    "synthesis": ["motion_tensor.tensor.model:MotionModel.synthesize"],
+    "timing blend": ["motion_tensor.tensor.model:blended_timing", "motion_tensor.tensor.model:retime"],
+    "scene-rate resampling": ["operators.work.synthesis:at_rate"],
+    "source frames": ["operators.work.synthesis:source_frames"],
+    "key writing": ["operators.work.synthesis:write_action"],
+    "estimated error": ["operators.work.synthesis:show_estimated_error"],
+    "quality line": ["operators.work.synthesis:show_quality"],
+    "contacts": ["operators.retarget.transfer:synthesis_contacts"],
+    "bone map, rig skeleton": ["operators.retarget.transfer:_live_rig"],
+    "retarget": ["operators.retarget.transfer:retarget"],
+    "feet": ["operators.retarget.transfer:" + name for name in ("find_floor", "floor_on_target", "fix_foot_skate")],
+    "keying the target": ["operators.retarget.transfer:key_retarget"],
+}
 NESTED = {"synthesis": ("timing blend",)}
 
 
@@ -330,7 +328,8 @@ class StopWatches:
         self.package, self.changes, self._wrapped = package, [], []
 
     def __enter__(self):
-        for module_name, attribute, stop in STOPS:
+        for stop, module_name, attribute in ((stop, *where.split(":")) for stop, timed in STOPS.items()
+                                             for where in timed):
             owner = importlib.import_module(f"{self.package.__name__}.{module_name}")
             *classes, name = attribute.split(".")
             for class_name in classes:
