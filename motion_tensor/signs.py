@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .glitches import bone_axes
-from .joint_dofs import dof_violation, hinges_reversed, subtree
+from .joint_dofs import BENT, bending_hinges, dof_error, hinge_angle, subtree
 from .rotations import (axis_angle_quat, make_continuous, quat_angle, quat_apply, quat_conjugate,
                         quat_multiply, quat_normalize, twist_angle)
 from .skeleton import Skeleton
@@ -60,7 +60,13 @@ class _Limb:
     def __init__(self, q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, mean: np.ndarray,
                  rotating: np.ndarray):
         self.original, self.skeleton, self.axes, self.mean, self.rotating = q, skeleton, axes, mean, rotating
-        self.points_before: dict[int, np.ndarray] = {}
+        self._plans: dict[int, _LimbPlan] = {}
+
+    def plan(self, joint: int) -> _LimbPlan:
+        """``joint``'s limb, laid out once per clip and joint: every trial of a turn scores it."""
+        if joint not in self._plans:
+            self._plans[joint] = _LimbPlan(self, joint)
+        return self._plans[joint]
 
     def points(self, q: np.ndarray, joint: int) -> np.ndarray:
         """The origins of ``joint``'s limb's joints and their end sites ``(F, P, 3)``, in the frame of
@@ -69,40 +75,24 @@ class _Limb:
         The joints above, which place that frame, are the same in every trial, so a point moves in
         the world as far as it moves here; and the limb alone is a few products where the whole
         skeleton's kinematics was a pass per level (issue 21: build time)."""
-        skeleton = self.skeleton
-        joints = subtree(skeleton, joint)
-        row = {j: k for k, j in enumerate(joints)}
-        orientation = np.empty((len(q), len(joints), 4))
-        origin = np.zeros((len(q), len(joints), 3))
+        plan = self.plan(joint)
+        orientation = np.empty((len(q), len(plan.joints), 4))
+        origin = np.zeros((len(q), len(plan.joints), 3))
         orientation[:, 0] = q[:, joint]
-        level = [joint]
-        while True:   # a level of the limb at a time: its joints' places and orientations in one product each
-            below = [j for j in joints if skeleton.parents[j] in level]
-            if not below:
-                break
-            rows, parents = [row[j] for j in below], [row[int(skeleton.parents[j])] for j in below]
-            origin[:, rows] = origin[:, parents] + quat_apply(orientation[:, parents], skeleton.offsets[below])
+        for rows, parents, below, offsets in plan.levels:   # its joints' places and orientations in one product each
+            origin[:, rows] = origin[:, parents] + quat_apply(orientation[:, parents], offsets)
             orientation[:, rows] = quat_multiply(orientation[:, parents], q[:, below])
-            level = below
-        ends = [j for j in sorted(skeleton.end_sites) if j in row]
-        if not ends:
+        if plan.tips is None:
             return origin
-        rows = [row[j] for j in ends]
-        tips = origin[:, rows] + quat_apply(orientation[:, rows], np.stack([skeleton.end_sites[j] for j in ends]))
+        rows, tips = plan.tips
+        tips = origin[:, rows] + quat_apply(orientation[:, rows], tips)
         return np.concatenate([origin, tips], axis=1)
 
-    def score(self, q: np.ndarray, joint: int) -> tuple[bool, bool, bool, float]:
+    def score(self, q: np.ndarray, joint: int) -> _Score:
         """How ``q`` leaves ``joint``'s limb: (a 1-DOF joint bent the other way, moved off its axis,
         a point moved, summed mean distance of the limb's joints to the other clips' mean); smaller
-        is better."""
-        joints = subtree(self.skeleton, joint)
-        if joint not in self.points_before:
-            self.points_before[joint] = self.points(self.original, joint)
-        moved = float(np.linalg.norm(self.points(q, joint) - self.points_before[joint], axis=-1).max())
-        distance = sum(float(quat_angle(q[:, j], self.mean[:, j]).mean()) for j in joints if self.rotating[j])
-        return (bool(hinges_reversed(self.skeleton, joints, q, self.original)),
-                dof_violation(self.skeleton, joints, q, self.original) > DOF_TOLERANCE,
-                moved > POINT_TOLERANCE, distance)
+        is better, compared as a tuple is, each part found only when the parts before tie."""
+        return _Score(self.plan(joint), q)
 
     def compensated(self, q: np.ndarray, joint: int, angle: float) -> np.ndarray:
         """``q`` with ``joint``'s children given rotations for ``joint`` turned by ``-angle`` about its bone.
@@ -127,6 +117,80 @@ class _Limb:
                 trials.append(self.compensated(handed, child, angle))
             q = min(trials, key=lambda trial: self.score(trial, child))
         return q
+
+
+class _LimbPlan:
+    """A joint's limb in one clip: its kinematic levels, and its hinges and axes as the clip holds them."""
+
+    def __init__(self, limb: _Limb, joint: int):
+        skeleton, original = limb.skeleton, limb.original
+        self.limb, self.joint = limb, joint
+        self.joints = joints = subtree(skeleton, joint)
+        row = {j: k for k, j in enumerate(joints)}
+        self.levels = []
+        level = [joint]
+        while True:
+            below = [j for j in joints if skeleton.parents[j] in level]
+            if not below:
+                break
+            self.levels.append(([row[j] for j in below], [row[int(skeleton.parents[j])] for j in below], below,
+                                skeleton.offsets[below]))
+            level = below
+        ends = [j for j in sorted(skeleton.end_sites) if j in row]
+        self.tips = ([row[j] for j in ends], np.stack([skeleton.end_sites[j] for j in ends])) if ends else None
+        # hinges_reversed and dof_violation against the captured clip, its side computed once
+        self.hinges = []
+        for j in bending_hinges(skeleton, joints):
+            before = hinge_angle(skeleton, j, original[:, j])
+            bent = np.abs(before) > BENT
+            if bent.any():
+                self.hinges.append((j, bent, np.sign(before[bent])))
+        self.dof_errors = [(j, dof_error(skeleton, j, original[:, j])) for j in joints
+                           if len(skeleton.rotation_channels(j)) == 1]
+        self.rotating = [j for j in joints if limb.rotating[j]]
+        self._points_before = None
+
+    @property
+    def points_before(self) -> np.ndarray:
+        if self._points_before is None:
+            self._points_before = self.limb.points(self.limb.original, self.joint)
+        return self._points_before
+
+
+class _Score:
+    """:meth:`_Limb.score` of one trial: its four parts, each computed when a comparison reaches it."""
+
+    def __init__(self, plan: _LimbPlan, q: np.ndarray):
+        self.plan, self.q = plan, q
+        self._parts: list = []
+
+    def part(self, k: int):
+        plan, q, skeleton = self.plan, self.q, self.plan.limb.skeleton
+        while len(self._parts) <= k:
+            n = len(self._parts)
+            if n == 0:   # hinges_reversed against the captured clip
+                value = any(np.mean(np.sign(hinge_angle(skeleton, j, q[:, j])[bent]) != sign) > 0.5
+                            for j, bent, sign in plan.hinges)
+            elif n == 1:   # dof_violation against the captured clip
+                worst = 0.0
+                for j, before in plan.dof_errors:
+                    worst = max(worst, float((dof_error(skeleton, j, q[:, j]) - before).max(initial=0.0)))
+                value = worst > DOF_TOLERANCE
+            elif n == 2:
+                moved = float(np.linalg.norm(plan.limb.points(q, plan.joint) - plan.points_before, axis=-1).max())
+                value = moved > POINT_TOLERANCE
+            else:
+                mean = plan.limb.mean
+                value = sum(float(quat_angle(q[:, j], mean[:, j]).mean()) for j in plan.rotating)
+            self._parts.append(value)
+        return self._parts[k]
+
+    def __lt__(self, other: _Score) -> bool:
+        for k in range(4):   # as tuples compare: the first parts that differ decide
+            mine, theirs = self.part(k), other.part(k)
+            if mine != theirs:
+                return mine < theirs
+        return False
 
 
 def _turn_back(q: np.ndarray, skeleton: Skeleton, axes: np.ndarray, joint: int, angle: float,
@@ -174,7 +238,7 @@ def consistent_quaternions(rotations: np.ndarray, skeletons: Sequence[Skeleton],
     axes_of = {}
     for skeleton in skeletons:
         if id(skeleton) not in axes_of:
-            axes = bone_axes(skeleton)
+            axes = bone_axes(skeleton).copy()
             # Only joints whose children all rotate: a turn handed on must have somewhere to go.
             axes[[j for j in range(skeleton.n_joints) if not rotating[j]
                   or not all(rotating[c] for c in skeleton.children(j))]] = 0.0

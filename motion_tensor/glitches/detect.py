@@ -65,8 +65,12 @@ def bone_axes(skeleton: Skeleton) -> np.ndarray:
 
     The bone points to the children (when their offsets agree within
     15°) or, for a leaf, to its end site: the axis a turn leaves the limb's
-    points on.
+    points on.  Kept on the skeleton, read-only, as its kinematic plans are: every
+    repair and sign stage of a build asks for them (issue 21's build time).
     """
+    found = skeleton.__dict__.get("_bone_axes")
+    if found is not None:
+        return found
     n_joints = skeleton.n_joints
     children: list[list[int]] = [[] for _ in range(n_joints)]
     for child, parent in enumerate(skeleton.parents[1:].tolist(), start=1):
@@ -87,6 +91,8 @@ def bone_axes(skeleton: Skeleton) -> np.ndarray:
         norm = np.linalg.norm(mean)
         if norm > 0 and (units @ (mean / norm)).min() >= agreement:
             axes[j] = mean / norm
+    axes.setflags(write=False)
+    skeleton.__dict__["_bone_axes"] = axes
     return axes
 
 

@@ -475,8 +475,11 @@ class _Repair:
             below = subtree(skeleton, span.joint)
             columns = below[1:] + [skeleton.n_joints + k for k, j in enumerate(ends) if j in below]
             glitched[max(span.start - 1, 0):span.stop, columns] = True
-        return 2.0 * np.array([np.percentile(steps[~glitched[:, c], c], 99) if (~glitched[:, c]).any() else
-                               np.inf for c in range(steps.shape[1])])
+        # The columns no glitch touches in one call (the same percentile, column by column).
+        bounds = 2.0 * np.percentile(steps, 99, axis=0)
+        for c in np.flatnonzero(glitched.any(axis=0)):
+            bounds[c] = 2.0 * np.percentile(steps[~glitched[:, c], c], 99) if (~glitched[:, c]).any() else np.inf
+        return bounds
 
     def settle_points(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
         """``q`` with no joint origin or end site of a repaired limb stepping more than its
