@@ -276,7 +276,7 @@ class _Repair:
                 for j in joints:
                     trial[lo:hi + 1, j] = dof_interpolate(self.skeleton, j, q[lo, j], q[hi, j], t)
                 fast = max(_max_step(trial[:, j], lo - 1, hi + 1) for j in joints)
-                jumps = int((self._point_steps(trial)[max(lo - 1, 0):hi + 1] > bounds).sum())
+                jumps = int((self._point_steps(trial, max(lo - 1, 0), min(hi + 1, len(q) - 1)) > bounds).sum())
                 if best is None or (jumps, fast) < best[:2]:
                     best = (jumps, fast, trial)
                 if fast <= self.limit / 2 and not jumps:
@@ -384,6 +384,7 @@ class _Repair:
         joints = sorted({j for span in spans for j in subtree(self.skeleton, span.joint)})
         q = q.copy()
         kernel = np.ones(2 * MAX_SPREAD + 1, bool)
+        jumps = None   # whether q's points jump: asked only when a trial's do
         for joint in joints:   # parents before children: a joint's steps do not depend on its children
             touched = changed[:, joint] | (changed[:, parents[joint]] if parents[joint] >= 0 else False)
             if not touched.any():
@@ -394,8 +395,13 @@ class _Repair:
                                        lambda a, b, t, joint=joint: dof_interpolate(self.skeleton, joint, a, b, t))
             # A bridge that makes the limb's points jump (HDM_tr_throwBasketball_014's fingers, 9.5 cm
             # in a frame where they moved 2 cm) is not taken: the points are what the animator sees.
-            if not np.array_equal(trial, q) and not (self.points_jump(trial) and not self.points_jump(q)):
-                q = trial
+            if np.array_equal(trial, q):
+                continue
+            trial_jumps = self.points_jump(trial)
+            if trial_jumps and jumps is None:
+                jumps = self.points_jump(q)
+            if not (trial_jumps and not jumps):
+                q, jumps = trial, trial_jumps
         return make_continuous(q, axis=0)
 
     def settle(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
@@ -422,9 +428,15 @@ class _Repair:
         raw_points = self.captured_point_steps
         point_bounds = np.maximum(2.0 * np.percentile(raw_points[away], 99, axis=0), raw_points) + 1e-9
 
+        # The trials change frames near a glitch and the frame either side that a bridge's end reaches
+        # (_bridged widens onto a frame next to a movable one): steps outside these frames are the same
+        # in every trial, so their excess, a constant, is left out of the counts (issue 21's build time).
+        touched = np.flatnonzero(near)
+        first, last = max(int(touched[0]) - 2, 0), min(int(touched[-1]) + 2, len(q) - 1)
+
         def excess(rotations):   # (steps of the limb's points over their bound, of its joints over theirs)
-            return (int((self._point_steps(rotations) > point_bounds).sum()),
-                    int((_steps(rotations)[:, joints] > bounds[:, joints] + 1e-9).sum()))
+            return (int((self._point_steps(rotations, first, last) > point_bounds[first:last]).sum()),
+                    int((_steps(rotations[first:last + 1])[:, joints] > bounds[first:last, joints] + 1e-9).sum()))
         q = q.copy()
         joints = sorted({j for span in spans for j in subtree(self.skeleton, span.joint)})
         score = excess(q)
@@ -444,8 +456,8 @@ class _Repair:
             alone[near, joint] = bridged[near]   # dof_interpolate projects even its ends onto the DOFs
             # The joints below bridged over the same frames keep the limb's end where it was at both ends.
             limb = alone.copy()
-            for first, count in _runs(_angle(bridged, q[:, joint]) > CHANGE):
-                lo, hi = max(first - 1, 0), min(first + count, len(q) - 1)
+            for start, count in _runs(_angle(bridged, q[:, joint]) > CHANGE):
+                lo, hi = max(start - 1, 0), min(start + count, len(q) - 1)
                 t = (np.arange(lo, hi + 1) - lo) / max(hi - lo, 1)
                 for below in subtree(self.skeleton, joint)[1:]:
                     limb[lo + 1:hi, below] = dof_interpolate(self.skeleton, below, q[lo, below], q[hi, below],
