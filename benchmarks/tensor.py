@@ -48,7 +48,8 @@ Measured (9 rounds, shared machine; today / before 21, per-round range; / switch
 grabHighR + depositFloorR 1.25x (1.19-1.27), 1.19x; hopBothLegs1hops + throwBasketball
 2.92x (2.85-3.15), 2.61x; hopBothLegs1hops + jogLeftCircle4StepsRstart 1.41x (1.33-1.44), 1.29x
 (the first run, before the vectorised signs, repair, quat_apply, facing and resampling: 1.42x,
-3.55x, 1.66x).
+3.55x, 1.66x).  With the lazily scored twist trials and the repair's windowed kinematics (5 rounds):
+1.19x (1.16-1.23), 2.67x (2.50-2.78), 1.32x (1.20-1.37).
 hopBothLegs1hops + throwBasketball's excess is the glitch repair of its throwBasketball takes
 (0.28 s of 0.66: ten clips with glitches, 10-90 ms each) and its references of their own
 (103 frames instead of 21: warping, signs, imputation and the rest +0.03 s each); with the
