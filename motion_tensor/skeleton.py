@@ -331,7 +331,7 @@ class _Level:
     """One tree level of the forward kinematics, with its gathers precomputed."""
 
     joints: np.ndarray                    # the level's joints (skeleton order)
-    joint_parents: np.ndarray             # their parents (skeleton order)
+    rows: slice                           # their rows of the orientation array (and of _vector_terms)
     parent_rows: slice | np.ndarray       # the parents' rows of the orientation array
     oriented_rows: slice                  # rows receiving an orientation at this level
     oriented_joints: slice | np.ndarray   # those joints' rows of the local rotations
@@ -355,7 +355,7 @@ def _kinematic_plan(parents: np.ndarray, levels: list[np.ndarray], oriented: np.
         row[level] = np.arange(next_row, next_row + len(level))
         n_oriented = int(np.count_nonzero(oriented[level]))
         plan.append(_Level(
-            joints=level, joint_parents=parents[level], parent_rows=_rows(row[parents[level]]),
+            joints=level, rows=slice(next_row, next_row + len(level)), parent_rows=_rows(row[parents[level]]),
             oriented_rows=slice(next_row, next_row + n_oriented),
             oriented_joints=_rows(level[:n_oriented]),
             oriented_parent_rows=_rows(row[parents[level[:n_oriented]]])))
@@ -375,25 +375,32 @@ def _compose(a: np.ndarray, b: np.ndarray, local: np.ndarray, out: np.ndarray) -
     out[:, 1] += scratch
 
 
-def _rotate(a: np.ndarray, b: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vectors ``v (k, 3)`` or ``(k, 3, F)`` rotated by unit spinors ``(a, b)``: ``x (k, F)`` and ``y + z i (k, F)``.
+def _vector_terms(v: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`_rotate` takes of vectors ``v (k, 3)`` or ``(k, 3, F)``: ``x``, ``p = y + z i``, ``p̄``,
+    ``-i x`` and ``-2 i x`` (``(k, 1)`` or ``(k, F)``), found once for all the levels of the rest offsets."""
+    x = v[:, 0, None] if v.ndim == 2 else v[:, 0]
+    p = v[:, 1, None] + 1j * v[:, 2, None] if v.ndim == 2 else v[:, 1] + 1j * v[:, 2]
+    return x, p, np.conjugate(p), -1j * x, -2j * x
+
+
+def _rotate(a: np.ndarray, b: np.ndarray, x: np.ndarray, p: np.ndarray, p_conjugate: np.ndarray,
+            minus_ix: np.ndarray, minus_2ix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectors (:func:`_vector_terms`) rotated by unit spinors ``(a, b)``: ``x (k, F)`` and ``y + z i (k, F)``.
 
     With ``p = y + z i``, ``x' = x (|a|^2 - |b|^2) + 2 Im(a conj(b) p)`` and
     ``p' = a^2 p + b^2 conj(p) - 2 i x a b``, evaluated as
     ``x' = 2 Im(a conj(b p̄ - i x a)) - x`` (unit spinors) and
     ``p' = a (a p - 2 i x b) + b (b p̄)`` to share products.
     """
-    x = v[:, 0, None] if v.ndim == 2 else v[:, 0]
-    p = v[:, 1, None] + 1j * v[:, 2, None] if v.ndim == 2 else v[:, 1] + 1j * v[:, 2]
-    bp = b * np.conjugate(p)
-    scratch = a * (-1j * x)
+    bp = b * p_conjugate
+    scratch = a * minus_ix
     scratch += bp
     np.conjugate(scratch, out=scratch)
     scratch *= a
     x_rotated = scratch.imag * 2.0
     x_rotated -= x
     p_rotated = a * p
-    np.multiply(b, -2j * x, out=scratch)
+    np.multiply(b, minus_2ix, out=scratch)
     p_rotated += scratch
     p_rotated *= a
     bp *= b
@@ -541,29 +548,35 @@ class Motion:
         local[...] = quat_to_spinor(self.rotations).transpose(1, 2, 0)
         world = work[2 * n_joints:].reshape(n_joints, 2, n_frames)
         world[0] = local[0]
-        points = np.empty((n_joints + len(end_joints), n_frames, 3))
-        points[0] = self.root_translation
-        x, yz = points[..., 0], points[..., 1:].view(np.complex128)[..., 0]
+        # Points in the orientation rows' order while placed (each level writes a run of rows and
+        # reads its parents' rows, often as a run too), then the end sites.
+        placed = np.empty((n_joints + len(end_joints), n_frames, 3))
+        placed[0] = self.root_translation
+        x, yz = placed[..., 0], placed[..., 1:].view(np.complex128)[..., 0]
         animated = None if self.offsets is None else self.offsets.transpose(1, 2, 0)
 
-        def place(targets, anchors, parent_rows, vectors):
+        def place(targets, parent_rows, terms):
             parent = world[parent_rows]
-            x_rotated, yz_rotated = _rotate(parent[:, 0], parent[:, 1], vectors)
-            x_rotated += x[anchors]
-            x[targets] = x_rotated
-            yz_rotated += yz[anchors]
-            yz[targets] = yz_rotated
+            x_rotated, yz_rotated = _rotate(parent[:, 0], parent[:, 1], *terms)
+            np.add(x_rotated, x[parent_rows], out=x[targets])
+            np.add(yz_rotated, yz[parent_rows], out=yz[targets])
 
+        if animated is None:   # the rest offsets' terms in row order: each level's a run of them
+            by_row = np.empty_like(skel.offsets)
+            by_row[rows] = skel.offsets
+            rest = _vector_terms(by_row)
         for level in plan:
             if level.oriented_rows.stop > level.oriented_rows.start:
                 parent = world[level.oriented_parent_rows]
                 _compose(parent[:, 0], parent[:, 1], local[level.oriented_joints],
                          world[level.oriented_rows])
-            offsets = skel.offsets[level.joints] if animated is None else animated[level.joints]
-            place(level.joints, level.joint_parents, level.parent_rows, offsets)
+            terms = (tuple(term[level.rows] for term in rest) if animated is None
+                     else _vector_terms(animated[level.joints]))
+            place(level.rows, level.parent_rows, terms)
         if len(end_joints):
             tips = np.stack([skel.end_sites[j] for j in end_joints])
-            place(slice(n_joints, None), end_joints, rows[end_joints], tips)
+            place(slice(n_joints, None), rows[end_joints], _vector_terms(tips))
+        points = placed[np.concatenate([rows, np.arange(n_joints, n_joints + len(end_joints))])]
         return world, rows, points
 
     def positions(self, end_sites: Sequence[int] = ()) -> np.ndarray:

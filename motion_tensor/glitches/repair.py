@@ -248,13 +248,28 @@ class _Repair:
         """:meth:`_point_steps` of the captured clip, found once (a pass of the whole skeleton's
         kinematics: issue 21's build time)."""
         if self._captured_point_steps is None:
-            self._captured_point_steps = self._point_steps(self.motion.rotations)
+            self._captured_point_steps = self._kinematic_point_steps(self.motion.rotations, 0,
+                                                                     len(self.motion.rotations) - 1)
         return self._captured_point_steps
 
     def _point_steps(self, q: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
-        """Steps (m) of the joint origins and end sites between frames ``lo`` and ``hi`` (default: all)."""
-        points = self._window(q, lo, len(q) - 1 if hi is None else hi).positions(
-            end_sites=sorted(self.skeleton.end_sites))
+        """Steps (m) of the joint origins and end sites between frames ``lo`` and ``hi`` (default: all).
+
+        Kinematics runs only from the first to the last frame where ``q`` is not the captured clip:
+        elsewhere its steps are the captured ones, bit for bit (a quaternion's sign cancels exactly
+        in the kinematics), which a repair leaves most frames at (issue 21's build time)."""
+        hi = len(q) - 1 if hi is None else hi
+        captured, steps = self.motion.rotations[lo:hi + 1], self.captured_point_steps[lo:hi].copy()
+        same = (q[lo:hi + 1] == captured).all(axis=-1) | (q[lo:hi + 1] == -captured).all(axis=-1)
+        changed = np.flatnonzero(~same.all(axis=1))
+        if len(changed):
+            first, last = max(int(changed[0]) - 1, 0), min(int(changed[-1]) + 1, hi - lo)
+            steps[first:last] = self._kinematic_point_steps(q, lo + first, lo + last)
+        return steps
+
+    def _kinematic_point_steps(self, q: np.ndarray, lo: int, hi: int) -> np.ndarray:
+        """:meth:`_point_steps` from a kinematics pass over frames ``lo`` to ``hi``."""
+        points = self._window(q, lo, hi).positions(end_sites=sorted(self.skeleton.end_sites))
         return np.linalg.norm(np.diff(points, axis=0), axis=-1)
 
     def spans(self, q: np.ndarray) -> list[_Span]:
