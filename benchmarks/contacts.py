@@ -57,7 +57,10 @@ slower than the body passes over it or dips to its slowest: 100, 63, 60, 41 and 
 pop (+2-4 deg/frame on jog reconstructions' knees) and the 6/8 reconstructions' floor.  With the
 knee's correction turning it no faster than the motion's own p99 pop where its own motion does not:
 103, 65, 64, 42 and 63; what fails is the 6/8 reconstructions' floor (and their hips' pop) and
-the jog reconstructions' toe speed on one reference.
+the jog reconstructions' toe speed on one reference.  With planted feet lifted at most 2 cm whatever
+gave their contacts (the cap after the lift's running mean, so stepping feet around a contact
+still clear the floor): 103, 71, 72, 42 and 67; what fails is hop reconstructions' floor (0.25-0.32
+against 0.33), the 6/8 jog reconstructions' pop on the femur and some toe speed on one reference.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

@@ -33,9 +33,8 @@ MIN_SWING = 0.2
 #: A foot in the air clears the floor by at least this much (m), so a free foot never
 #: drags along it.
 CLEARANCE = CONTACT_HEIGHT
-#: While planted where the caller's contacts say it touches, a foot is lifted ahead of its
-#: take-off at most this high (m): below the 3 cm within which an onlooker sees it touch
-#: (:data:`motion_tensor.quality.NEAR_FLOOR`).
+#: While planted, a foot is lifted ahead of its take-off at most this high (m): below the 3 cm
+#: within which an onlooker sees it touch (:data:`motion_tensor.quality.NEAR_FLOOR`).
 TOUCH_LIFT = 0.02
 #: Beyond this share of its length (or its own extension, if more) a leg reaches a held
 #: foot ever more softly (see ``_soft_reach``).
@@ -181,18 +180,14 @@ def _foot_offsets(feet: _Feet, heights: np.ndarray, planted: np.ndarray, fps: fl
     return offsets
 
 
-def _envelope_above(values: np.ndarray, radius: int, cap: np.ndarray | None = None) -> np.ndarray:
+def _envelope_above(values: np.ndarray, radius: int) -> np.ndarray:
     """A smooth curve never below ``values`` (along the last axis): the running maximum
-    over ``radius`` frames either side, then its running mean over as many.  With ``cap``
-    the running maximum is held at most there first (so the curve may go below ``values``
-    near it)."""
+    over ``radius`` frames either side, then its running mean over as many."""
     if radius < 1:
-        return values if cap is None else np.minimum(values, cap)
+        return values
     size = 2 * radius + 1
-    peaks = maximum_filter1d(values, size, axis=-1, mode="nearest")
-    if cap is not None:
-        peaks = np.minimum(peaks, cap)
-    return uniform_filter1d(peaks, size, axis=-1, mode="nearest")
+    return uniform_filter1d(maximum_filter1d(values, size, axis=-1, mode="nearest"), size,
+                            axis=-1, mode="nearest")
 
 
 def _envelope_below(values: np.ndarray, radius: int) -> np.ndarray:
@@ -375,12 +370,13 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     stepping = ~planted & (shifted_speed > CONTACT_SPEED)
     if given is not None:
         stepping &= ~given.T
-    # Where the source touches the floor the foot does too: the lift ahead of a take-off
-    # spans 2 * BLEND_SECONDS and lifted short contacts of retargeted CMU walks whole.  It is
-    # capped there before its running mean, which rounds the cap off.
-    touching = np.zeros_like(planted) if given is None else planted & given.T
-    lift = _envelope_above(np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend,
-                           cap=np.where(touching, np.maximum(0.0, TOUCH_LIFT - lowest), np.inf))
+    # A planted foot touches the floor: the lift ahead of a take-off spans 2 * BLEND_SECONDS
+    # and lifted short contacts whole (retargeted CMU walks; a blurred jog's stance, whose
+    # feet then hovered 4 cm up through the whole gait).  The lift is capped on the contact
+    # after its running mean, so the frames around it still clear the floor in full (capped
+    # before the mean, a foot stepping off at 1-2 m/s skated along the floor).
+    lift = _envelope_above(np.where(stepping, np.maximum(0.0, CLEARANCE - lowest), 0.0), blend)
+    lift = np.where(planted, np.minimum(lift, np.maximum(0.0, TOUCH_LIFT - lowest)), lift)
     offsets[..., feet.up] += lift
     # The feet's rise and fall low-passed (the running maxima and means above kink, and a
     # short contact between lifts dropped its foot 4 cm in a frame, popping the knee 20
