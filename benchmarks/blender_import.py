@@ -51,6 +51,7 @@ import cProfile
 import gc
 import io
 import os
+import shutil
 import pstats
 import subprocess
 import sys
@@ -61,7 +62,7 @@ from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 # Blender reads its user folders from HOME at import: install into a throw-away one.
-os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
+HOME = os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
 
 import bpy  # noqa: E402  (HOME must be set first)
 import addon_utils  # noqa: E402
@@ -351,4 +352,5 @@ def main() -> int:
 if __name__ == "__main__":
     status = main()
     sys.stdout.flush()
+    shutil.rmtree(HOME, ignore_errors=True)  # os._exit skips every clean-up
     os._exit(status)  # Blender's module hangs at interpreter exit otherwise

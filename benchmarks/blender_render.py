@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 # Extensions and preferences must not touch the real user's folders.
-os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
+HOME = os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
 
 import bpy  # noqa: E402
 from common import REPO_ROOT, load_demo_module  # noqa: E402  (this checkout's core on the path)
@@ -117,4 +117,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    load_demo_module().exit_after(main)  # Blender can hang at interpreter exit (tests/blender/conftest.py)
+    load_demo_module().exit_after(main, remove=[HOME])  # Blender can hang at interpreter exit (tests/blender/conftest.py)

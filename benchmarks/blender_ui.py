@@ -54,7 +54,7 @@ import tempfile
 import time
 
 # Extensions and preferences must not touch the real user's folders.
-os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
+HOME = os.environ["HOME"] = tempfile.mkdtemp(prefix="motion-tensor-bench-home-")
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
@@ -590,4 +590,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    load_demo_module().exit_after(main)  # Blender hangs at exit while classes are registered
+    load_demo_module().exit_after(main, remove=[HOME])  # Blender hangs at exit while classes are registered

@@ -26,6 +26,7 @@ import argparse
 import importlib
 import json
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -132,8 +133,9 @@ def main(argv=None) -> int:
     return 0
 
 
-def exit_after(main) -> None:
-    """Run ``main()`` and leave with its status (1 if it raised, with the traceback printed)."""
+def exit_after(main, remove=()) -> None:
+    """Run ``main()`` and leave with its status (1 if it raised, with the traceback printed), the
+    throw-away folders in ``remove`` deleted first (``os._exit`` skips every clean-up)."""
     status = 1
     try:
         status = main()
@@ -145,6 +147,8 @@ def exit_after(main) -> None:
         # handlers after unregister: leave without the interpreter's shutdown.
         sys.stdout.flush()
         sys.stderr.flush()
+        for folder in remove:
+            shutil.rmtree(folder, ignore_errors=True)
         os._exit(status)
 
 

@@ -8,6 +8,7 @@ process ends with ``os._exit`` once pytest has reported.
 from __future__ import annotations
 
 import os
+import shutil
 
 import pytest
 
@@ -28,7 +29,19 @@ def pytest_unconfigure(config):
     import sys
     sys.stdout.flush()
     sys.stderr.flush()
+    # os._exit skips pytest's and tempfile's clean-up: the throw-away HOME (the installed extension,
+    # ~70 MB a run) goes here.
+    shutil.rmtree(_TEST_HOME, ignore_errors=True)
     os._exit(_exit_status["code"])
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _files_of_a_passing_session_removed(request, tmp_path_factory):
+    """The session's tmp_path folders (blends, renders, exported clips) go when every test passed;
+    pytest would prune old ones at exit, which ``os._exit`` skips."""
+    yield
+    if request.session.testsfailed == 0:
+        shutil.rmtree(tmp_path_factory.getbasetemp(), ignore_errors=True)
 
 
 @pytest.fixture
