@@ -43,30 +43,37 @@ class _Repair:
             self._axes = bone_axes(self.skeleton)
         return self._axes
 
-    def _largest_move(self, q: np.ndarray, windows: list[tuple[int, int]], joints: list[int]) -> float:
-        """The largest step (metres) within any of ``windows`` (first and last frame, clipped to the
-        clip) of the points the rotations of ``joints`` place: their children's origins and their
-        end sites, from one kinematics pass over the frames the windows span (issue 21's build time).
+    def _largest_moves(self, trials: list[np.ndarray], windows: list[tuple[int, int]], joints: list[int]
+                       ) -> list[float]:
+        """Per trial rotations, the largest step (metres) within any of ``windows`` (first and last
+        frame, clipped to the clip) of the points the rotations of ``joints`` place: their children's
+        origins and their end sites, from one kinematics pass over the frames the windows span, the
+        trials' stacked (issue 21's build time: a pass costs per tree level more than per frame).
 
         Points further down are left out: their own rotations are chosen after these.
         """
-        windows = [(max(a, 0), min(b, len(q) - 1)) for a, b in windows]
+        n_frames = len(self.motion.rotations)
+        windows = [(max(a, 0), min(b, n_frames - 1)) for a, b in windows]
         windows = [(a, b) for a, b in windows if b > a]
         children = [c for j in joints for c in self.skeleton.children(j)]
         tips = [j for j in joints if j in self.skeleton.end_sites]
-        if not windows or not (children or tips):
-            return 0.0
+        if not trials or not windows or not (children or tips):
+            return [0.0] * len(trials)
         lo, hi = min(a for a, _ in windows), max(b for _, b in windows)
-        points = self._window(q, lo, hi).positions(end_sites=tips)[:, children + list(range(
+        points = self._stacked_points(trials, lo, hi, tips)[:, :, children + list(range(
             self.skeleton.n_joints, self.skeleton.n_joints + len(tips)))]
-        steps = np.linalg.norm(np.diff(points, axis=0), axis=-1)
-        return float(max(steps[a - lo:b - lo].max() for a, b in windows))
+        steps = np.linalg.norm(np.diff(points, axis=1), axis=-1)
+        return [float(max(trial_steps[a - lo:b - lo].max() for a, b in windows)) for trial_steps in steps]
 
-    def _window(self, q: np.ndarray, lo: int, hi: int) -> Motion:
-        """The clip with rotations ``q`` between frames ``lo`` and ``hi`` (inclusive) only."""
-        window = slice(lo, hi + 1)
-        return self.motion.copy(rotations=q[window], root_translation=self.motion.root_translation[window],
-                                offsets=None if self.motion.offsets is None else self.motion.offsets[window])
+    def _stacked_points(self, trials: list[np.ndarray], lo: int, hi: int, tips: list[int]) -> np.ndarray:
+        """Joint origins and the end sites of ``tips`` ``(len(trials), hi - lo + 1, J + len(tips), 3)``
+        of the clip with each trial's rotations between frames ``lo`` and ``hi`` (inclusive), from one
+        kinematics pass over the trials' frames stacked (each frame's points are its own)."""
+        window, motion, k = slice(lo, hi + 1), self.motion, len(trials)
+        stacked = motion.copy(rotations=np.concatenate([q[window] for q in trials]),
+                              root_translation=np.tile(motion.root_translation[window], (k, 1)),
+                              offsets=None if motion.offsets is None else np.tile(motion.offsets[window], (k, 1, 1)))
+        return stacked.positions(end_sites=tips).reshape(k, hi - lo + 1, -1, 3)
 
     def compensate(self, q: np.ndarray, joint: int, frames: np.ndarray, correction: np.ndarray,
                    about_bone: bool, respect_dofs: bool = True) -> None:
@@ -87,23 +94,19 @@ class _Repair:
                 handed_on = axis_angle_quat(axes[child], angle)
                 candidates.append((quat_multiply(kept, quat_conjugate(handed_on)), handed_on))
             candidates.append((own, None))
-            turns, moves = [], []
-
-            def trial_of(rotations, child=child):
-                trial = q.copy()
+            trials = [q.copy() for _ in candidates]
+            for trial, (rotations, _) in zip(trials, candidates):
                 trial[frames, child] = rotations
-                return trial
             # Judged where the glitch goes in and out: inside it other glitches may move the limb.
             windows = [(lo, min(lo + MAX_SPREAD + 1, hi)), (max(hi - MAX_SPREAD - 1, lo), hi)]
-            for rotations, _ in candidates:
-                trial = q.copy()
-                trial[frames, child] = rotations
-                turns.append(max(_max_step(trial[:, child], a, b) for a, b in windows))
-                moves.append(self._largest_move(trial, windows, [child]) if turns[-1] <= self.limit else np.inf)
+            turns = [max(_max_step(trial[:, child], a, b) for a, b in windows) for trial in trials]
+            smooth = [k for k, turn in enumerate(turns) if turn <= self.limit]
+            moves = [np.inf] * len(trials)
+            for k, move in zip(smooth, self._largest_moves([trials[k] for k in smooth], windows, [child])):
+                moves[k] = move
             # A candidate that takes a 1-DOF child off its axis is a pose the skeleton cannot
             # hold (a knee under a thigh turned by less than half a turn): only if all do.
-            off_axis = [dof_violation(self.skeleton, [child], trial_of(rotations), q) > DOF_TOLERANCE
-                        for rotations, _ in candidates]
+            off_axis = [dof_violation(self.skeleton, [child], trial, q) > DOF_TOLERANCE for trial in trials]
             if respect_dofs and not all(off_axis):
                 moves = [np.inf if off else move for move, off in zip(moves, off_axis)]
                 turns = [np.inf if off else turn for turn, off in zip(turns, off_axis)]
@@ -128,8 +131,7 @@ class _Repair:
         flip_about_bone = span.about_bone and span.size >= FLIP_SIZE and not span.spike
         if respect_dofs and flip_about_bone:
             plans.append(self._repaired(q, span, half_turn=True, respect_dofs=True))
-        best = min(plans, key=lambda trial: self._plan_score(q, trial, span))
-        score = self._plan_score(q, best, span)
+        score, best = min(((self._plan_score(q, trial, span), trial) for trial in plans), key=lambda pair: pair[0])
         if flip_about_bone and (score[1] or self._bent_back(q, best, span)):
             # the way of taking the twist out bends a hinge of the limb backwards or off its axis
             spread = self._spread(q, span)
@@ -205,7 +207,7 @@ class _Repair:
         out_of_range = any(
             _outside_range(self.skeleton, j, after[~outside, j], before[outside, j], before[~outside, j])
             for j in joints if len(self.skeleton.rotation_channels(j)) == 1)
-        move = self._largest_move(after, [(lo, hi)], joints)
+        move, = self._largest_moves([after], [(lo, hi)], joints)
         return steps > self.limit, off_axis, round(1000 * move), out_of_range
 
     def _repaired(self, q: np.ndarray, span: _Span, half_turn: bool, respect_dofs: bool) -> np.ndarray:
@@ -248,29 +250,35 @@ class _Repair:
         """:meth:`_point_steps` of the captured clip, found once (a pass of the whole skeleton's
         kinematics: issue 21's build time)."""
         if self._captured_point_steps is None:
-            self._captured_point_steps = self._kinematic_point_steps(self.motion.rotations, 0,
-                                                                     len(self.motion.rotations) - 1)
+            self._captured_point_steps = self._kinematic_point_steps([self.motion.rotations], 0,
+                                                                     len(self.motion.rotations) - 1)[0]
         return self._captured_point_steps
 
     def _point_steps(self, q: np.ndarray, lo: int = 0, hi: int | None = None) -> np.ndarray:
-        """Steps (m) of the joint origins and end sites between frames ``lo`` and ``hi`` (default: all).
+        """Steps (m) of the joint origins and end sites between frames ``lo`` and ``hi`` (default: all)."""
+        return self._trials_point_steps([q], lo, len(q) - 1 if hi is None else hi)[0]
 
-        Kinematics runs only from the first to the last frame where ``q`` is not the captured clip:
-        elsewhere its steps are the captured ones, bit for bit (a quaternion's sign cancels exactly
-        in the kinematics), which a repair leaves most frames at (issue 21's build time)."""
-        hi = len(q) - 1 if hi is None else hi
-        captured, steps = self.motion.rotations[lo:hi + 1], self.captured_point_steps[lo:hi].copy()
-        same = (q[lo:hi + 1] == captured).all(axis=-1) | (q[lo:hi + 1] == -captured).all(axis=-1)
-        changed = np.flatnonzero(~same.all(axis=1))
+    def _trials_point_steps(self, trials: list[np.ndarray], lo: int, hi: int) -> np.ndarray:
+        """:meth:`_point_steps` of each trial between frames ``lo`` and ``hi``, ``(len(trials), hi - lo, P)``.
+
+        Kinematics runs once, over the trials stacked, and only from the first to the last frame where
+        a trial is not the captured clip: elsewhere its steps are the captured ones, bit for bit (a
+        quaternion's sign cancels exactly in the kinematics), which a repair leaves most frames at
+        (issue 21's build time)."""
+        captured = self.motion.rotations[lo:hi + 1]
+        steps = np.repeat(self.captured_point_steps[None, lo:hi], len(trials), axis=0)
+        same = np.all([(q[lo:hi + 1] == captured).all(axis=-1) | (q[lo:hi + 1] == -captured).all(axis=-1)
+                       for q in trials], axis=(0, 2))
+        changed = np.flatnonzero(~same)
         if len(changed):
             first, last = max(int(changed[0]) - 1, 0), min(int(changed[-1]) + 1, hi - lo)
-            steps[first:last] = self._kinematic_point_steps(q, lo + first, lo + last)
+            steps[:, first:last] = self._kinematic_point_steps(trials, lo + first, lo + last)
         return steps
 
-    def _kinematic_point_steps(self, q: np.ndarray, lo: int, hi: int) -> np.ndarray:
-        """:meth:`_point_steps` from a kinematics pass over frames ``lo`` to ``hi``."""
-        points = self._window(q, lo, hi).positions(end_sites=sorted(self.skeleton.end_sites))
-        return np.linalg.norm(np.diff(points, axis=0), axis=-1)
+    def _kinematic_point_steps(self, trials: list[np.ndarray], lo: int, hi: int) -> np.ndarray:
+        """:meth:`_trials_point_steps` from a kinematics pass over frames ``lo`` to ``hi``."""
+        points = self._stacked_points(trials, lo, hi, sorted(self.skeleton.end_sites))
+        return np.linalg.norm(np.diff(points, axis=1), axis=-1)
 
     def spans(self, q: np.ndarray) -> list[_Span]:
         return _spans(q, self.skeleton, self.motion.fps, lambda: self.axes)
@@ -356,18 +364,20 @@ class _Repair:
         touched = np.flatnonzero(near)
         first, last = max(int(touched[0]) - 2, 0), min(int(touched[-1]) + 2, len(q) - 1)
 
-        def excess(rotations):   # (steps of the limb's points over their bound, of its joints over theirs)
-            return (int((self._point_steps(rotations, first, last) > point_bounds[first:last]).sum()),
-                    int((_steps(rotations[first:last + 1])[:, joints] > bounds[first:last, joints] + 1e-9).sum()))
+        def excess(*trials):   # per trial (steps of the limb's points over their bound, of its joints over theirs)
+            points_over = (self._trials_point_steps(trials, first, last) > point_bounds[first:last]).sum(axis=(1, 2))
+            return [(int(points), int((_steps(rotations[first:last + 1])[:, joints]
+                                       > bounds[first:last, joints] + 1e-9).sum()))
+                    for points, rotations in zip(points_over, trials)]
         q = q.copy()
         joints = sorted({j for span in spans for j in subtree(self.skeleton, span.joint)})
-        score = excess(q)
+        score, = excess(q)
         for joint in joints:   # parents before children: a joint's steps do not depend on its children
             # The captured rotation back: where the glitch runs to the clip's end there is nothing to
             # bridge to, and a twist of the fingers about their own bone moves no point.
             captured = q.copy()
             captured[near, joint] = original[near, joint]
-            trial_score = excess(captured)
+            trial_score, = excess(captured)
             if trial_score[0] <= score[0] and trial_score[1] < score[1]:
                 q, score = captured, trial_score
             bridged = _bridged(q[:, joint], ~away, near, bounds[:, joint],
@@ -384,8 +394,7 @@ class _Repair:
                 for below in subtree(self.skeleton, joint)[1:]:
                     limb[lo + 1:hi, below] = dof_interpolate(self.skeleton, below, q[lo, below], q[hi, below],
                                                              t)[1:-1]
-            for trial in (alone, limb):
-                trial_score = excess(trial)
+            for trial, trial_score in zip((alone, limb), excess(alone, limb)):   # in one kinematics pass
                 if trial_score[0] <= score[0] and trial_score[1] < score[1]:
                     q, score = trial, trial_score
                     break
