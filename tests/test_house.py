@@ -162,7 +162,7 @@ def test_tests_mirror_the_core_packages():
     assert folders - TEST_FOLDERS_BEYOND_THE_CORE <= packages, folders - packages
     flat = [path.name for path in tests.glob("test_*.py") if path.stem[len("test_"):] in packages]
     assert flat == [], f"{flat}: move them into the package's folder"
-    names = [path.name for path in tests.rglob("test_*.py") if "blender" not in path.parts]
+    names = [path.name for path in tests.rglob("test_*.py")]
     assert len(names) == len(set(names)), "test file names must stay unique (pytest's rootdir imports)"
 
 

@@ -12,7 +12,7 @@ from motion_tensor.__main__ import main
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.skeleton import Skeleton
 
-from test_root_motion import floor, mid_hip
+from test_root_motion_modes import floor, mid_hip
 
 # save_bvh writes lengths to 1e-9 m and angles to 1e-8 degrees; a round trip holds 1e-6 m.
 ROUND_TRIP = 1e-6
