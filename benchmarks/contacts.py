@@ -60,7 +60,10 @@ knee's correction turning it no faster than the motion's own p99 pop where its o
 the jog reconstructions' toe speed on one reference.  With planted feet lifted at most 2 cm whatever
 gave their contacts (the cap after the lift's running mean, so stepping feet around a contact
 still clear the floor): 103, 71, 72, 42 and 67; what fails is hop reconstructions' floor (0.25-0.32
-against 0.33), the 6/8 jog reconstructions' pop on the femur and some toe speed on one reference.
+against 0.33), the 6/8 jog reconstructions' pop on the femur and some toe speed on one reference.  With a foot
+braking in the floor standing (a blurred hop's landing) and feet more than 12 cm up turning with
+their shanks: 104, 71, 73, 44 and 69; what fails is hop reconstructions' floor, the 6/8 jog
+reconstructions' femur pop, and on one reference toe speed (two of those also 1.0-1.4 cm low).
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

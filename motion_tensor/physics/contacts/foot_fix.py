@@ -120,7 +120,12 @@ def _stance(feet: _Feet, height: np.ndarray, speed: np.ndarray, fps: float) -> n
     slowest = speed <= minimum_filter1d(speed, 2 * blend + 1, axis=-1, mode="nearest")
     dip = speed <= STANCE_SHARE * maximum_filter1d(speed, 2 * int(round(MIN_SWING * fps)) + 1,
                                                    axis=-1, mode="nearest")
-    return lower & ((speed < STANCE_SHARE * travel) | (slowest & dip & (speed < RELEASE_SPEED)))
+    # Or it is in the floor and braking (losing CONTACT_SPEED within BLEND_SECONDS) from less
+    # than a swing's speed: a blurred hop's feet slide into their landing at 0.7-1 m/s and were
+    # lifted clear, the root with them.
+    braking = np.gradient(speed, axis=-1) * fps < -CONTACT_SPEED / BLEND_SECONDS
+    braked = (height < 0.0) & braking & (speed < 2 * RELEASE_SPEED)
+    return lower & ((speed < STANCE_SHARE * travel) | (slowest & dip & (speed < RELEASE_SPEED)) | braked)
 
 
 def _smoothstep(u: np.ndarray) -> np.ndarray:
@@ -474,6 +479,19 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
         new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
         new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
                                                  world[:, shank_rows])
+    # A foot keeps its world orientation near the floor (its roll on a contact, its toe clear of
+    # the floor in a step) but turns with its shank well clear of it: there the ankle took the
+    # shank's whole correction on top of its own motion (+4-6 deg/frame of pop on grab/deposit
+    # reconstructions).
+    clear = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
+    clear = gaussian_filter1d(_smoothstep(np.clip(clear / CLEARANCE - 3.0, 0.0, 1.0)),
+                              BLEND_SECONDS * fps, axis=-1, mode="nearest")
+    for side, (turn, bend) in enumerate(turns):
+        ankle = row[ankle_joints[side]]
+        kept, turned = world[:, ankle], quat_multiply(quat_multiply(turn, bend), world[:, ankle])
+        turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
+        mixed = (1.0 - clear[side])[:, None] * kept + clear[side][:, None] * turned
+        new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
     rotations = motion.rotations.copy()
     for joint in feet.legs.reshape(-1):
         parent = skel.parents[joint]
