@@ -361,3 +361,40 @@ def test_fix_adds_no_pop_to_jog_reconstructions(hop_model, timing):
     added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(motions, fixed)]
     assert max(added) <= 2.0
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
+
+
+def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_model):
+    # Played at its cell's timing, a 20/26 reconstruction of tr's second hop slides its feet
+    # into the landing at 0.7-1 m/s below the floor: too fast for a contact, they were lifted
+    # clear and the root with them, a toe on the floor on 0.29 of its supported frames against
+    # 0.33 (half the captures' median).  Braking in the floor, they stand.
+    from motion_tensor.preprocess import resample
+    from motion_tensor.tensor.timing import retime
+    clips, model = hop_model
+    sources = [resample(c, fps=30.0) for c in clips]
+    rests = [float(np.percentile(_lowest_toe(c), 5)) for c in sources]
+    source = np.median([_floor_share(c, rest) for c, rest in zip(sources, rests)])
+    tensor = model.tensor
+    cell = next(cell for cell in tensor.cells()
+                if tuple(tensor.cell_labels(cell).values()) == ("tr", "hopBothLegs1hops", 2))
+    motion = retime(model.truncate({"frame": 20, "dof": 26}).reconstruct(cell),
+                    tensor.warp_times[(slice(None),) + cell])
+    fixed = fix_foot_skate(motion)
+    assert _floor_share(fixed, np.median(rests)) >= 0.5 * source
+    speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
+    assert motion_quality(fixed).toe_speed_low <= 1.2 * np.median(speeds)
+    assert motion_quality(fixed).min_toe_height >= -0.01
+
+
+def test_a_foot_well_clear_of_the_floor_turns_with_its_shank(grab_model):
+    # A 12/16 reconstruction of bk's third deposit swings its feet high while the fix turns the
+    # shank: the ankle kept its foot's world orientation there and took the shank's whole
+    # correction on top of its own motion, p99 pop 23.0 -> 29.4 deg/frame.
+    _, model = grab_model
+    tensor = model.tensor
+    cell = next(cell for cell in tensor.cells()
+                if tuple(tensor.cell_labels(cell).values()) == ("bk", "depositFloorR", 3))
+    motion = model.truncate({"frame": 12, "dof": 16}).reconstruct(cell)
+    fixed = fix_foot_skate(motion)
+    assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
+    assert motion_quality(fixed).min_toe_height >= -0.01
