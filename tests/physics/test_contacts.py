@@ -182,14 +182,14 @@ def test_blended_contacts_weigh_the_cells():
 
 # --------------------------------------------------------------- the demo model (real data)
 
-def _shared_model(mocap_dir, styles):
+def _shared_model(mocap_dir, styles, references="auto"):
     """Clips and model of issue 22's shared models: every actor with 3 takes of both styles."""
     from motion_tensor.__main__ import complete_takes
     from motion_tensor.formats import load_many
     from motion_tensor.tensor import build_tensor
     from motion_tensor.tensor.model import MotionModel
     clips = load_many(complete_takes(mocap_dir, styles, 3))
-    return clips, MotionModel(build_tensor(clips, fill="impute"))
+    return clips, MotionModel(build_tensor(clips, fill="impute", references=references))
 
 
 @pytest.fixture(scope="module")
@@ -398,3 +398,17 @@ def test_a_foot_well_clear_of_the_floor_turns_with_its_shank(grab_model):
     fixed = fix_foot_skate(motion)
     assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
     assert motion_quality(fixed).min_toe_height >= -0.01
+
+
+def test_a_foot_turned_with_its_shank_keeps_its_toe_above_the_floor(mocap_dir):
+    # On one reference (the jog's four steps squeezed onto the hop's 22 frames) a 20/26
+    # reconstruction of tr's jog swings its feet 12 cm up and low again within a few frames;
+    # turned with its shank there, the foot dipped its toe 1.0-1.4 cm below the floor that the
+    # foot kept level had cleared.
+    _, model = _shared_model(mocap_dir, ("hopBothLegs1hops", "jogLeftCircle4StepsRstart"), "one")
+    tensor = model.tensor
+    truncated = model.truncate({"frame": 20, "dof": 26})
+    cells = [cell for cell in tensor.cells()
+             if tuple(tensor.cell_labels(cell).values())[:2] == ("tr", "jogLeftCircle4StepsRstart")]
+    fixed = [fix_foot_skate(truncated.reconstruct(cell)) for cell in cells]
+    assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01

@@ -296,11 +296,20 @@ def _rate_limited_turn(turn: np.ndarray, flexion_now: np.ndarray, flexion_sign: 
     fall = np.concatenate([[0.0], np.cumsum(cap + own)])
     if flexion_sign < 0:
         rise, fall = fall, rise
-    later = np.arange(len(turn))[:, None] > np.arange(len(turn))[None, :]   # [t, s]: t after s
-    # Most the turn at t can exceed the turn at s by: rising from s to t, or falling from t to s.
-    room = np.where(later, rise[:, None] - rise[None, :], fall[None, :] - fall[:, None])
-    upper = (turn[None, :] + room).min(axis=1)
-    lower = (turn[None, :] - room.T).max(axis=1)
+    return _nearest_within(turn[:, None], rise[:, None], fall[:, None])[:, 0]
+
+
+def _nearest_within(values: np.ndarray, rise: np.ndarray, fall: np.ndarray) -> np.ndarray:
+    """Per column of ``values`` ``(F, K)``, a curve near it that rises from frame to frame by
+    at most the steps of ``rise`` and falls by at most those of ``fall`` (``(F, K)``, running
+    sums from 0): of the curves keeping to that, the least one never below ``values`` and the
+    greatest one never above it meet wherever ``values`` keeps to it already; their mean keeps
+    to it too, within half their gap of ``values``."""
+    later = np.arange(len(values))[:, None] > np.arange(len(values))[None, :]   # [t, s]: t after s
+    # Most the value at t can exceed the value at s by: rising from s to t, or falling from t to s.
+    room = np.where(later[..., None], rise[:, None] - rise[None, :], fall[None, :] - fall[:, None])
+    upper = (values[None, :] + room).min(axis=1)
+    lower = (values[None, :] - room.transpose(1, 0, 2)).max(axis=1)
     return 0.5 * (upper + lower)
 
 
@@ -488,9 +497,21 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
                               BLEND_SECONDS * fps, axis=-1, mode="nearest")
     for side, (turn, bend) in enumerate(turns):
         ankle = row[ankle_joints[side]]
-        kept, turned = world[:, ankle], quat_multiply(quat_multiply(turn, bend), world[:, ankle])
+        spin = quat_multiply(turn, bend)
+        kept, turned = world[:, ankle], quat_multiply(spin, world[:, ankle])
         turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
-        mixed = (1.0 - clear[side])[:, None] * kept + clear[side][:, None] * turned
+        # Turned, the toe may dip below the floor the kept foot cleared (a 22-frame jog's
+        # foot swinging low, -1.4 cm): the foot turns only as far as its lowest point stays
+        # above the floor there (the turn's share taken as linear in the heights), smoothly.
+        around = feet.points[side] - ankles[side][:, None]
+        kept_low = floor.heights(goals[side][:, None] + around, feet.up).min(axis=-1)
+        turned_low = floor.heights(goals[side][:, None] + quat_apply(spin[:, None], around),
+                                   feet.up).min(axis=-1)
+        dips = turned_low < np.minimum(kept_low, 0.0)
+        allowed = np.where(dips, np.clip(kept_low, 0.0, None)
+                           / np.maximum(kept_low - turned_low, 1e-12), 1.0)
+        share = np.minimum(clear[side], np.clip(_envelope_below(allowed, blend), 0.0, 1.0))
+        mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
         new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
     rotations = motion.rotations.copy()
     for joint in feet.legs.reshape(-1):
