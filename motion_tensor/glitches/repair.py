@@ -11,7 +11,7 @@ from ..skeleton import Motion
 from .detect import (FLIP_SIZE, MAX_SPREAD, _Span, _angle, _runs, _continuous, _spans, _steps, bone_axes,
                      step_limit)
 from .handover import find_handovers, spread_handover, twist_axes
-from .tracks import MAX_BRIDGE, _bridged, _corrected_track, _max_step, _outside_range
+from .tracks import MAX_BRIDGE, _bridged, _continuous_between, _corrected_track, _max_step, _outside_range
 
 __all__ = ["repair_glitches"]
 
@@ -35,7 +35,15 @@ class _Repair:
         self._axes = None
         self._point_bound = None
         self._captured_point_steps = None
+        self._original = None
         self.limit = step_limit(motion.fps)
+
+    @property
+    def original(self) -> np.ndarray:
+        """The captured rotations, continuous in time (:func:`_continuous`), found once; not to be changed."""
+        if self._original is None:
+            self._original = _continuous(self.motion)
+        return self._original
 
     @property
     def axes(self) -> np.ndarray:
@@ -235,7 +243,7 @@ class _Repair:
             about_bone = False
         q[frames, joint] = new
         self.compensate(q, joint, frames, correction, about_bone, respect_dofs)
-        return make_continuous(q, axis=0)
+        return _continuous_between(q, span.start, span.stop - 1)   # the frames compensate changes too
 
     def points_jump(self, q: np.ndarray) -> bool:
         """Whether a joint or end site steps more than both twice the clip's 99th-percentile step
@@ -267,13 +275,21 @@ class _Repair:
         (issue 21's build time)."""
         captured = self.motion.rotations[lo:hi + 1]
         steps = np.repeat(self.captured_point_steps[None, lo:hi], len(trials), axis=0)
-        same = np.all([(q[lo:hi + 1] == captured).all(axis=-1) | (q[lo:hi + 1] == -captured).all(axis=-1)
-                       for q in trials], axis=(0, 2))
+        same = np.all([self._as_captured(q[lo:hi + 1], captured) for q in trials], axis=(0, 2))
         changed = np.flatnonzero(~same)
         if len(changed):
             first, last = max(int(changed[0]) - 1, 0), min(int(changed[-1]) + 1, hi - lo)
             steps[:, first:last] = self._kinematic_point_steps(trials, lo + first, lo + last)
         return steps
+
+    @staticmethod
+    def _as_captured(q: np.ndarray, captured: np.ndarray) -> np.ndarray:
+        """Per frame and joint, whether ``q`` holds the ``captured`` rotation or its negative; the
+        negative compared only where the rotation is not the captured one (most are)."""
+        same = (q == captured).all(axis=-1)
+        other = ~same
+        same[other] = (q[other] == -captured[other]).all(axis=-1)
+        return same
 
     def _kinematic_point_steps(self, trials: list[np.ndarray], lo: int, hi: int) -> np.ndarray:
         """:meth:`_trials_point_steps` from a kinematics pass over frames ``lo`` to ``hi``."""
@@ -300,7 +316,7 @@ class _Repair:
         :data:`TRANSITION_REACH` of a glitch; steps that were not near a change (the legs' in
         a throw, or a hand that turns on its own after its glitch is over) are left as they are.
         """
-        original = _continuous(self.motion)
+        original = self.original
         n_frames = len(q)
         near = np.zeros(n_frames, bool)
         for span in spans:
@@ -315,6 +331,7 @@ class _Repair:
         q = q.copy()
         kernel = np.ones(2 * MAX_SPREAD + 1, bool)
         jumps = None   # whether q's points jump: asked only when a trial's do
+        moved = np.zeros(n_frames, bool)   # the frames a kept bridge changed
         for joint in joints:   # parents before children: a joint's steps do not depend on its children
             touched = changed[:, joint] | (changed[:, parents[joint]] if parents[joint] >= 0 else False)
             if not touched.any():
@@ -331,8 +348,10 @@ class _Repair:
             if trial_jumps and jumps is None:
                 jumps = self.points_jump(q)
             if not (trial_jumps and not jumps):
+                moved |= (trial[:, joint] != q[:, joint]).any(axis=-1)
                 q, jumps = trial, trial_jumps
-        return make_continuous(q, axis=0)
+        changed_frames = np.flatnonzero(moved)
+        return _continuous_between(q, changed_frames[0], changed_frames[-1]) if len(changed_frames) else q
 
     def settle(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
         """``q`` with no joint of a repaired limb stepping, within :data:`TRANSITION_REACH` frames of a
@@ -346,7 +365,7 @@ class _Repair:
         (:func:`dof_interpolate`), a bridge kept only when no more of the limb's points step over
         their own such bound than before.
         """
-        original = _continuous(self.motion)
+        original = self.original
         near = np.zeros(len(q), bool)
         for span in spans:
             near[max(span.start - TRANSITION_REACH, 0):span.stop + TRANSITION_REACH] = True
@@ -398,7 +417,8 @@ class _Repair:
                 if trial_score[0] <= score[0] and trial_score[1] < score[1]:
                     q, score = trial, trial_score
                     break
-        return make_continuous(q, axis=0)
+        # Its trials change frames near a glitch, and the ends of a bridge reach a frame beyond.
+        return _continuous_between(q, int(touched[0]) - 1, int(touched[-1]) + 1)
 
     def point_bounds(self, spans: list[_Span]) -> np.ndarray:
         """Per joint origin and end site (the columns of :meth:`_point_steps`), twice the 99th
@@ -418,10 +438,15 @@ class _Repair:
             below = subtree(skeleton, span.joint)
             columns = below[1:] + [skeleton.n_joints + k for k, j in enumerate(ends) if j in below]
             glitched[max(span.start - 1, 0):span.stop, columns] = True
-        # The columns no glitch touches in one call (the same percentile, column by column).
+        # The columns no glitch touches in one call, those with the same glitched steps in one call
+        # each (the same percentile, column by column).
         bounds = 2.0 * np.percentile(steps, 99, axis=0)
+        groups: dict[bytes, list[int]] = {}
         for c in np.flatnonzero(glitched.any(axis=0)):
-            bounds[c] = 2.0 * np.percentile(steps[~glitched[:, c], c], 99) if (~glitched[:, c]).any() else np.inf
+            groups.setdefault(glitched[:, c].tobytes(), []).append(int(c))
+        for columns in groups.values():
+            kept = ~glitched[:, columns[0]]
+            bounds[columns] = 2.0 * np.percentile(steps[kept][:, columns], 99, axis=0) if kept.any() else np.inf
         return bounds
 
     def settle_points(self, q: np.ndarray, spans: list[_Span]) -> np.ndarray:
@@ -462,8 +487,8 @@ class _Repair:
         tried: set[tuple[int, int]] = set()
         while True:
             todo = [(int(f), int(c)) for f, c in zip(*np.nonzero(fast)) if (int(f), int(c)) not in tried]
-            if not todo:
-                return make_continuous(q, axis=0)
+            if not todo:   # its trials change frames near a glitch only
+                return _continuous_between(q, int(np.flatnonzero(near)[0]), int(np.flatnonzero(near)[-1]))
             frame, column = todo[0]
             tried.add((frame, column))
             move = self._point_steps(q)[frame, column]   # q changes only when a bridge is kept, then the loop ends
@@ -505,7 +530,7 @@ def repair_glitches(motion: Motion) -> Motion:
     """
     skeleton = motion.skeleton
     repair = _Repair(motion)
-    q = _continuous(motion)
+    q = repair.original   # every step below makes a new array of it
     spans = repair.spans(q)
     if not spans and not repair.handovers(q, spans):
         return motion

@@ -104,3 +104,21 @@ def _max_step(track: np.ndarray, lo: int, hi: int) -> float:
     if hi <= lo:
         return 0.0
     return float(_angle(track[lo + 1:hi + 1], track[lo:hi]).max())
+
+
+def _continuous_between(q: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """``make_continuous(q, axis=0)`` of rotations ``q (F, J, 4)`` that are continuous in time but
+    for frames ``lo`` to ``hi`` (inclusive), bit for bit: only the steps into and out of those frames
+    can flip a sign, and every frame after them takes the sign of the last (issue 21's build time:
+    a repair changes a few frames of a clip)."""
+    first, last = max(lo, 1), min(hi + 1, len(q) - 1)   # the steps that may flip: frame f - 1 to f
+    q = q.copy()
+    if last < first:
+        return q
+    signs = np.cumprod(np.where(np.einsum("fjc,fjc->fj", q[first:last + 1], q[first - 1:last]) < 0, -1.0, 1.0),
+                       axis=0)
+    q[first:last + 1] *= signs[:, :, None]
+    flipped = signs[-1] < 0
+    if flipped.any():
+        q[last + 1:, flipped] *= -1.0
+    return q

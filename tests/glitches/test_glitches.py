@@ -386,3 +386,19 @@ def test_no_twist_handover_in_the_cmu_and_bvh_clips(mocap_dir):
     assert len(paths) >= 16
     for path in paths:
         assert not [g for g in find_glitches(load(path)) if g.kind == HANDOVER_KIND], path
+
+
+def test_continuity_restored_over_changed_frames_matches_the_whole_clips():
+    """The repair's sign fix-up over the frames it changed gives make_continuous's signs bit for bit,
+    a sign flip inside the changed frames carried on to every frame after them."""
+    from motion_tensor.glitches.tracks import _continuous_between
+    from motion_tensor.rotations import make_continuous, quat_normalize
+    rng = np.random.default_rng(5)
+    q = make_continuous(quat_normalize(np.cumsum(rng.normal(size=(60, 5, 4)) * 0.1, axis=0) + [4, 0, 0, 0]))
+    changed = q.copy()
+    changed[20:27] = quat_normalize(rng.normal(size=(7, 5, 4)))
+    changed[20:27, 2] *= -1.0
+    whole = make_continuous(changed, axis=0)
+    assert (whole[27:] != changed[27:]).any()   # a flip carried past the changed frames
+    assert np.array_equal(_continuous_between(changed, 20, 26), whole)
+    assert np.array_equal(_continuous_between(q, 0, 59), q)
