@@ -120,6 +120,12 @@ def _chain(skeleton: Skeleton, upper: int, lower: int) -> list[int]:
     return chain[::-1]
 
 
+def handover_rate(fps: float, limit: float) -> float:
+    """Degrees per frame a handover's upper joint twists faster than (:data:`HANDOVER_RATE`), at most
+    two thirds of the step ``limit``: a clip no joint of which steps faster has no glitch."""
+    return min(HANDOVER_RATE / float(fps), 2.0 * limit / 3.0)
+
+
 def find_handovers(q: np.ndarray, skeleton: Skeleton, fps: float, steps: np.ndarray, limit: float,
                    spans=()) -> list[Handover]:
     """The twist handovers of continuous rotations ``q (F, J, 4)`` with steps ``(F - 1, J)`` (degrees)
@@ -128,7 +134,7 @@ def find_handovers(q: np.ndarray, skeleton: Skeleton, fps: float, steps: np.ndar
     A run within :data:`~.detect.MAX_SPREAD` frames of one of ``spans`` (glitches found as flips or
     jumps) of either joint or of a joint above them is that glitch's, not a handover of its own.
     """
-    rate = min(HANDOVER_RATE / float(fps), 2.0 * limit / 3.0)
+    rate = handover_rate(fps, limit)
     if len(q) < 3 or steps.max(initial=0.0) <= rate:
         return []
     axes = twist_axes(skeleton)

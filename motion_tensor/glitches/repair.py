@@ -10,7 +10,7 @@ from ..rotations import (axis_angle_quat, make_continuous, quat_conjugate, quat_
 from ..skeleton import Motion
 from .detect import (FLIP_SIZE, MAX_SPREAD, _Span, _angle, _runs, _continuous, _spans, _steps, bone_axes,
                      step_limit)
-from .handover import find_handovers, spread_handover, twist_axes
+from .handover import find_handovers, handover_rate, spread_handover, twist_axes
 from .tracks import MAX_BRIDGE, _bridged, _continuous_between, _corrected_track, _max_step, _outside_range
 
 __all__ = ["repair_glitches"]
@@ -385,7 +385,7 @@ class _Repair:
 
         def excess(*trials):   # per trial (steps of the limb's points over their bound, of its joints over theirs)
             points_over = (self._trials_point_steps(trials, first, last) > point_bounds[first:last]).sum(axis=(1, 2))
-            return [(int(points), int((_steps(rotations[first:last + 1])[:, joints]
+            return [(int(points), int((_steps(rotations[first:last + 1, joints])   # the limb's joints only
                                        > bounds[first:last, joints] + 1e-9).sum()))
                     for points, rotations in zip(points_over, trials)]
         q = q.copy()
@@ -530,6 +530,10 @@ def repair_glitches(motion: Motion) -> Motion:
     """
     skeleton = motion.skeleton
     repair = _Repair(motion)
+    # Steps are the same for any signs (|dot|): a clip slower than a handover, and so than a glitch,
+    # needs no continuous copy nor a search (most clips: issue 21's build time).
+    if _steps(motion.rotations).max(initial=0.0) <= handover_rate(motion.fps, repair.limit):
+        return motion
     q = repair.original   # every step below makes a new array of it
     spans = repair.spans(q)
     if not spans and not repair.handovers(q, spans):
