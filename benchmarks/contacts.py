@@ -19,7 +19,8 @@ fix's own contacts):
 - ``p99_pop`` at most 2 deg/frame above the unfixed motion's;
 - feet on the floor (:func:`floor_share`, this script's measure): of the frames in which
   the body is not in flight by its own root trajectory (the root falling at more than half
-  of g), the share in which the lowest toe point of either foot is within 2 cm of where toes
+  of g, or standing higher than the captures' roots do with a toe on the floor while its
+  lowest toe is more than 6 cm up), the share in which the lowest toe point of either foot is within 2 cm of where toes
   rest (each source clip's own resting height, its 5th percentile; the outputs' the median
   of those, 1-3 cm up: HDM05's toe points stand above the sole) is at least half the source
   clips' median share: an animator sees a body that never touches down however slowly its feet glide,
@@ -64,6 +65,8 @@ against 0.33), the 6/8 jog reconstructions' pop on the femur and some toe speed 
 braking in the floor standing (a blurred hop's landing) and feet more than 12 cm up turning with
 their shanks: 104, 71, 73, 44 and 69; what fails is hop reconstructions' floor, the 6/8 jog
 reconstructions' femur pop, and on one reference toe speed (two of those also 1.0-1.4 cm low).
+Counting a hop's apex as flight (root above where it stands, toes 6 cm up): 104, 79, 75, 45 and
+70; off the floor on the default build: 6/8 dg/jog reconstructions, and 6/8 bk/hop/1 at its timing.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,
@@ -105,6 +108,7 @@ FLEXION = -1.0          # deg
 POP_ADDED = 2.0         # deg/frame
 FLOOR_BAND = 0.02       # m: a toe this close to the floor (or below) is on it
 FREE_FALL = 0.5         # share of g: a root falling faster than this is in flight
+FLIGHT_BAND = 3 * FLOOR_BAND  # m: a body raised with its lowest toe this far up is in flight
 FLOOR_SHARE = 0.5       # of the source clips' median share
 GRAVITY = 9.81
 TRUNCATIONS = ((20, 26), (12, 16), (6, 8))
@@ -181,19 +185,63 @@ def toe_rest(motion) -> float | None:
     return None if lowest is None else float(np.percentile(lowest, 5))
 
 
-def floor_share(motion, rest: float) -> float | None:
+def _root_height(motion) -> np.ndarray:
+    """``(F,)`` the root's height, low-passed over 1/30 s."""
+    up = "xyz".index(motion.skeleton.up_axis)
+    return gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
+
+
+def _above_standing(motion, lowest: np.ndarray, rest: float) -> np.ndarray | None:
+    """``(F,)`` the root's height above where it stands: its median height over the frames
+    whose lowest toe is within :data:`FLIGHT_BAND` of ``rest`` (a hop's flight frames raise
+    the median of them all).  None where no frame has its toes that low."""
+    height = _root_height(motion)
+    down = lowest <= rest + FLIGHT_BAND
+    return height - np.median(height[down]) if down.any() else None
+
+
+def standing_rise(motion, rest: float) -> float | None:
+    """How high the root of a capture stands above where it stands (:func:`_above_standing`)
+    while a toe is on the floor (within :data:`FLOOR_BAND` of ``rest``): the 95th percentile
+    over those frames.  None where no toe touches."""
+    lowest = lowest_toe(motion)
+    if lowest is None or not np.any(lowest <= rest + FLOOR_BAND):
+        return None
+    return float(np.percentile(_above_standing(motion, lowest, rest)[lowest <= rest + FLOOR_BAND], 95))
+
+
+def floor_share(motion, rest: float, rise: float = np.inf) -> float | None:
     """Of the frames in which ``motion`` is not in flight, the share in which the lowest toe
     point of either foot is at most :data:`FLOOR_BAND` above ``rest`` (the height toes rest
     at).  In flight: the root's vertical acceleration (low-passed over 1/30 s) below
-    -:data:`FREE_FALL` g, nothing holding the body up.  None on rigs without toes."""
+    -:data:`FREE_FALL` g, nothing holding the body up; or the root more than ``rise`` above
+    where it stands (:func:`_above_standing`; ``rise`` the most the captures' roots stand
+    above that with a toe on the floor, :func:`standing_rise`) with the lowest toe more than
+    :data:`FLIGHT_BAND` above ``rest``: near a hop's apex the root decelerates at only 0.2-0.5
+    g.  A body whose feet hover through its whole motion has no frame to stand at and stays
+    off the floor, however high its root.  None on rigs without toes."""
     lowest = lowest_toe(motion)
     if lowest is None:
         return None
-    up = "xyz".index(motion.skeleton.up_axis)
-    height = gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
+    height = _root_height(motion)
     acceleration = np.gradient(np.gradient(height)) * motion.fps ** 2
     supported = acceleration >= -FREE_FALL * GRAVITY
+    above = _above_standing(motion, lowest, rest)
+    if above is not None:
+        supported &= ~((above > rise) & (lowest > rest + FLIGHT_BAND))
     return float(np.mean(lowest[supported] <= rest + FLOOR_BAND)) if supported.any() else None
+
+
+def floor_reference(sources) -> tuple[float, float, float]:
+    """What the source clips (30 Hz) give :func:`floor_share`: the height toes rest at (the
+    median of the clips' :func:`toe_rest`), how high a root stands above where it stands with
+    a toe on the floor (the median of the clips' :func:`standing_rise`), and the median of the
+    clips' shares, each clip against its own resting height."""
+    rests = [toe_rest(c) for c in sources]
+    rise = float(np.median([r for r in (standing_rise(c, rest) for c, rest in zip(sources, rests))
+                            if r is not None]))
+    share = float(np.median([floor_share(c, rest, rise) for c, rest in zip(sources, rests)]))
+    return float(np.median(rests)), rise, share
 
 
 def failures(before, after, limit: float, knee, floor=(None, None)) -> list[str]:
@@ -228,15 +276,14 @@ def report_model(name: str, styles, data: Path, references: str = "auto",
     speeds = [q.toe_speed_low for q in (motion_quality(resample(c, fps=30.0)) for c in clips)
               if q.toe_speed_low is not None]
     limit = TARGET_RATIO * float(np.median(speeds))
-    sources = [resample(c, fps=30.0) for c in clips]
-    rests = [toe_rest(c) for c in sources]
-    source_floor = float(np.median([floor_share(c, rest) for c, rest in zip(sources, rests)]))
+    rest, rise, source_floor = floor_reference([resample(c, fps=30.0) for c in clips])
     least_floor = FLOOR_SHARE * source_floor
-    rest = float(np.median(rests))
     print(f"## {name}: {len(clips)} clips, {model.tensor.n_frames} frames; source clips (30 Hz) "
           f"toe speed near the floor median {np.median(speeds):.3f} m/s, limit {limit:.3f} m/s; "
           f"feet on the floor median {source_floor:.2f} of their frames, least {least_floor:.2f} "
-          f"(toes within {100 * FLOOR_BAND:.0f} cm of where they rest, median {100 * rest:.1f} cm up)\n")
+          f"(toes within {100 * FLOOR_BAND:.0f} cm of where they rest, median {100 * rest:.1f} cm up; "
+          f"in flight also where the root is {100 * rise:.1f} cm above where it stands and the toes "
+          f"{100 * FLIGHT_BAND:.0f} cm up)\n")
     print(f"{'model output':<44} {'toe m/s':>13} {'lowest toe cm':>15} {'knee off':>11} "
           f"{'knee flex':>13} {'p99 pop':>13} {'on floor':>12}  failing")
     rows, failed = [], 0
@@ -244,7 +291,7 @@ def report_model(name: str, styles, data: Path, references: str = "auto",
         fixed = fix_foot_skate(motion)
         before, after = motion_quality(motion), motion_quality(fixed)
         knees = knee_hinges(motion), knee_hinges(fixed)
-        floors = floor_share(motion, rest), floor_share(fixed, rest)
+        floors = floor_share(motion, rest, rise), floor_share(fixed, rest, rise)
         wrong = failures(before, after, limit, knees[1], (floors[1], least_floor))
         failed += bool(wrong)
         rows.append((label, before, after, wrong, knees, floors))

@@ -297,29 +297,52 @@ def test_fix_adds_no_pop_to_hop_jog_actor_blends(hop_model, timing):
 
 
 
-def _lowest_toe(motion: Motion) -> np.ndarray:
-    """``(F,)`` height of the lowest toe point of either foot (the toe points motion_quality
-    measures)."""
-    from motion_tensor.quality import _rig, _weights
-    rig, skel = _rig(motion), motion.skeleton
-    up = "xyz".index(skel.up_axis)
-    positions = motion.positions(end_sites=rig.sites)
-    return np.min([np.einsum("pk,fkc->pfc", _weights(skel, side, rig.sites), positions)[..., up].min(axis=0)
-                   for side in rig.toes], axis=0)
+def _contacts_benchmark():
+    """benchmarks/contacts.py, whose feet-on-the-floor measure (``floor_share``) the tests judge by."""
+    import importlib.util
+    import sys
+    from conftest import REPO_ROOT
+    sys.path.insert(0, str(REPO_ROOT / "benchmarks"))   # its ``common``
+    spec = importlib.util.spec_from_file_location("motion_tensor_contacts_benchmark",
+                                                  REPO_ROOT / "benchmarks" / "contacts.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
-def _floor_share(motion: Motion, rest: float) -> float:
-    """Of the frames in which the root is not falling freely (vertical acceleration, low-passed
-    over 1/30 s, above -g/2), the share in which the lowest toe point is at most 2 cm above
-    ``rest``, the height toes rest at."""
-    from scipy.ndimage import gaussian_filter1d
-    up = "xyz".index(motion.skeleton.up_axis)
-    height = gaussian_filter1d(motion.root_translation[:, up], motion.fps / 30.0, mode="nearest")
-    supported = np.gradient(np.gradient(height)) * motion.fps ** 2 >= -0.5 * 9.81
-    return float(np.mean(_lowest_toe(motion)[supported] <= rest + 0.02))
+@pytest.fixture(scope="module")
+def floor_measure():
+    return _contacts_benchmark()
 
 
-def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model):
+def test_feet_on_the_floor_counts_a_hops_apex_as_flight_but_no_hovering_gait(hop_model, floor_measure):
+    # Near a hop's apex the root decelerates at only 0.2-0.5 g: a blurred hop reconstruction
+    # played at its cell's timing, its root 10-13 cm above where it stands and both feet 8-10
+    # cm up, counted as supported and off the floor there (0.30 < 0.33) ...
+    from motion_tensor.preprocess import resample
+    from motion_tensor.tensor.timing import retime
+    clips, model = hop_model
+    sources = [resample(c, fps=30.0) for c in clips]
+    rest, rise, source = floor_measure.floor_reference(sources)
+    tensor = model.tensor
+    cell = next(cell for cell in tensor.cells()
+                if tuple(tensor.cell_labels(cell).values()) == ("dg", "hopBothLegs1hops", 3))
+    hop = fix_foot_skate(retime(model.truncate({"frame": 12, "dof": 16}).reconstruct(cell),
+                                tensor.warp_times[(slice(None),) + cell]))
+    assert floor_measure.floor_share(hop, rest) < 0.5 * source
+    assert floor_measure.floor_share(hop, rest, rise) >= 0.5 * source
+    # ... while a jog whose feet hover 3-4 cm, or whose feet and root are both lifted 8 cm,
+    # through the whole gait is still off the floor.
+    jogs = [c for c in sources if "jogLeftCircle4StepsRstart" in c.name]
+    for lift in (0.035, 0.08):
+        for jog in jogs:
+            root = jog.root_translation.copy()
+            root[:, "xyz".index(jog.skeleton.up_axis)] += lift
+            lifted = jog.copy(root_translation=root)
+            assert floor_measure.floor_share(lifted, rest, rise) < 0.5 * source, (jog.name, lift)
+
+
+def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model, floor_measure):
     # Truncated, a jog's stance foot glides at 0.3-0.9 m/s (the body passing over it at 1.3-2
     # m/s): too fast for a contact, it was lifted clear with the swinging one, and 20/26 and
     # 12/16 reconstructions of the jog spent as little as 0-27% of their supported frames with
@@ -329,15 +352,14 @@ def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model):
     from motion_tensor.preprocess import resample
     clips, model = hop_model
     sources = [resample(c, fps=30.0) for c in clips]
-    rests = [float(np.percentile(_lowest_toe(c), 5)) for c in sources]
-    source = np.median([_floor_share(c, rest) for c, rest in zip(sources, rests)])
+    rest, rise, source = floor_measure.floor_reference(sources)
     tensor = model.tensor
     jog = [cell for cell in tensor.cells()
            if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
     motions = [model.truncate({"frame": f, "dof": d}).reconstruct(cell)
                for f, d in ((20, 26), (12, 16)) for cell in jog]
     fixed = [fix_foot_skate(m) for m in motions]
-    assert min(_floor_share(f, np.median(rests)) for f in fixed) >= 0.5 * source
+    assert min(floor_measure.floor_share(f, rest, rise) for f in fixed) >= 0.5 * source
     # ... and stand still there, by the measure that knows nothing of the fix's contacts.
     speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
     assert max(motion_quality(f).toe_speed_low for f in fixed) <= 1.2 * np.median(speeds)
@@ -363,7 +385,7 @@ def test_fix_adds_no_pop_to_jog_reconstructions(hop_model, timing):
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
 
 
-def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_model):
+def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_model, floor_measure):
     # Played at its cell's timing, a 20/26 reconstruction of tr's second hop slides its feet
     # into the landing at 0.7-1 m/s below the floor: too fast for a contact, they were lifted
     # clear and the root with them, a toe on the floor on 0.29 of its supported frames against
@@ -372,15 +394,14 @@ def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_mode
     from motion_tensor.tensor.timing import retime
     clips, model = hop_model
     sources = [resample(c, fps=30.0) for c in clips]
-    rests = [float(np.percentile(_lowest_toe(c), 5)) for c in sources]
-    source = np.median([_floor_share(c, rest) for c, rest in zip(sources, rests)])
+    rest, rise, source = floor_measure.floor_reference(sources)
     tensor = model.tensor
     cell = next(cell for cell in tensor.cells()
                 if tuple(tensor.cell_labels(cell).values()) == ("tr", "hopBothLegs1hops", 2))
     motion = retime(model.truncate({"frame": 20, "dof": 26}).reconstruct(cell),
                     tensor.warp_times[(slice(None),) + cell])
     fixed = fix_foot_skate(motion)
-    assert _floor_share(fixed, np.median(rests)) >= 0.5 * source
+    assert floor_measure.floor_share(fixed, rest, rise) >= 0.5 * source
     speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
     assert motion_quality(fixed).toe_speed_low <= 1.2 * np.median(speeds)
     assert motion_quality(fixed).min_toe_height >= -0.01
