@@ -433,3 +433,18 @@ def test_a_foot_turned_with_its_shank_keeps_its_toe_above_the_floor(mocap_dir):
              if tuple(tensor.cell_labels(cell).values())[:2] == ("tr", "jogLeftCircle4StepsRstart")]
     fixed = [fix_foot_skate(truncated.reconstruct(cell)) for cell in cells]
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
+
+
+def test_a_foot_taking_off_under_a_jogging_body_is_not_held(hop_model):
+    # A 6/8 reconstruction of tr's second jog passes its low foot at 1-2.6 m/s under a body
+    # going 2-3 m/s, slower than STANCE_SHARE of the body's travel: held as a stance for four
+    # frames, the leg swung 5-7 cm a frame back to it and the femur popped 10.8 deg/frame
+    # against its own 3.8 (p99 pop 6.7 -> 9.8).  Beyond STANCE_SPEED the foot is taking off.
+    _, model = hop_model
+    tensor = model.tensor
+    cell = next(cell for cell in tensor.cells()
+                if tuple(tensor.cell_labels(cell).values()) == ("tr", "jogLeftCircle4StepsRstart", 2))
+    motion = model.truncate({"frame": 6, "dof": 8}).reconstruct(cell)
+    fixed = fix_foot_skate(motion)
+    assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
+    assert motion_quality(fixed).min_toe_height >= -0.01

@@ -20,7 +20,8 @@ near the floor, the lowest toe, knees off their hinge).
 :func:`fix_foot_skate` finds the contacts on the motion itself (the caller's,
 e.g. a synthesis's source cells, add frames where the foot is low and slow
 enough to stand; a blurred gait's stance foot, the lower foot going slower than
-the body passes over it or at its slowest, stands too, however it glides),
+the body passes over it (up to a take-off's STANCE_SPEED) or at its slowest,
+stands too),
 holds each planted foot at its place with its lowest point
 on the floor, lifts feet that would end below the floor and free feet that
 travel over it (as they move once shifted) clear of it, and solves the legs by two-bone IK whose knee turns about its
@@ -53,12 +54,13 @@ Examples
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, MIN_SLOPE_SPAN, RELEASE_HEIGHT, RELEASE_SPEED,
                      Floor, blended_contacts, cell_contacts, find_floor, foot_contacts, foot_skate)
 from .foot_fix import (BLEND_SECONDS, BODY_SMOOTHING, CATCH_UP_SPEED, CLEARANCE, HEIGHT_SMOOTHING, KNEE_BEND,
-                       KNEE_SMOOTHING, MAX_DROP, MIN_SWING, SOFT_REACH, STANCE_HEIGHT, STANCE_SHARE, TOUCH_LIFT,
-                       fix_foot_skate)
+                       KNEE_SMOOTHING, MAX_DROP, MIN_SWING, SOFT_REACH, STANCE_HEIGHT, STANCE_SHARE, STANCE_SPEED,
+                       TOUCH_LIFT, fix_foot_skate)
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT",
            "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
            "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING",
-           "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE", "Floor", "find_floor", "foot_contacts", "foot_skate",
+           "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE", "STANCE_SPEED", "Floor", "find_floor", "foot_contacts",
+           "foot_skate",
            "fix_foot_skate",
            "cell_contacts", "blended_contacts"]

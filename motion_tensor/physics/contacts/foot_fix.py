@@ -16,7 +16,7 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
            "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING", "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE",
-           "fix_foot_skate"]
+           "STANCE_SPEED", "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -58,6 +58,11 @@ STANCE_HEIGHT = RELEASE_HEIGHT
 #: the stance foot rests while the body passes over it and the swing foot goes at twice the
 #: body's speed.
 STANCE_SHARE = 0.7
+#: ... and no faster than this (m/s): a blurred jog's stance foot glides at 0.3-0.9 m/s, while
+#: a foot passing 1.5 m/s under a body at 2-3 m/s is taking off or landing; held there for a few
+#: frames, its leg swung 5-7 cm a frame back to it and the hip popped (a 6/8 jog
+#: reconstruction's femur 10.8 deg/frame against its own 3.8, issue 22 §1).
+STANCE_SPEED = 1.5
 
 #: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
 KNEE_BEND = np.radians(10.0)
@@ -106,7 +111,8 @@ def _stance(feet: _Feet, height: np.ndarray, speed: np.ndarray, fps: float) -> n
     """``(2, F)`` bool: frames in which a foot carries the body by its gait: it is no higher than
     the other foot (within :data:`CONTACT_HEIGHT`) and below :data:`STANCE_HEIGHT`, and it goes
     slower than :data:`STANCE_SHARE` of the body's own horizontal speed (the hips' midpoint,
-    low-passed over :data:`BLEND_SECONDS`) or is at its slowest."""
+    low-passed over :data:`BLEND_SECONDS`) and than :data:`STANCE_SPEED`, or is at its
+    slowest."""
     hips = feet.leg_points[:, :, 0].mean(axis=1)
     if len(hips) < 2:
         return np.zeros_like(height, dtype=bool)
@@ -125,7 +131,8 @@ def _stance(feet: _Feet, height: np.ndarray, speed: np.ndarray, fps: float) -> n
     # lifted clear, the root with them.
     braking = np.gradient(speed, axis=-1) * fps < -CONTACT_SPEED / BLEND_SECONDS
     braked = (height < 0.0) & braking & (speed < 2 * RELEASE_SPEED)
-    return lower & ((speed < STANCE_SHARE * travel) | (slowest & dip & (speed < RELEASE_SPEED)) | braked)
+    gait = (speed < STANCE_SHARE * travel) & (speed < STANCE_SPEED)
+    return lower & (gait | (slowest & dip & (speed < RELEASE_SPEED)) | braked)
 
 
 def _smoothstep(u: np.ndarray) -> np.ndarray:
