@@ -6,7 +6,8 @@ Data", JVRB 5(5), 2008, §2 and §4.3-4.6.
 
 from .build import build_report, build_tensor
 from .motion_tensor import MotionTensor, Preparation
-from .decomposition import fold, hooi, hosvd, impute_missing, mode_dot, multi_mode_dot, unfold
+from .decomposition import fold, hooi, hosvd, mode_dot, multi_mode_dot, unfold
+from .imputation import impute_missing
 from .metrics import (e_mot, e_total, euler_error, memory_percent, pca_baseline, per_frame_error,
                       per_joint_error)
 from .model import MotionModel, load_model

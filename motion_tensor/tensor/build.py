@@ -33,7 +33,7 @@ from ..skeleton import Motion, Skeleton
 from ..physics.features import feature_preset_for
 from ..preprocess import at_rate, normalize_root, orientation_filter, resample
 from ..retarget import find_bone_map, retarget as retarget_motion
-from .decomposition import impute_missing
+from .imputation import impute_missing
 from .motion_tensor import TECHNICAL_MODES, MotionTensor, Preparation
 from .representation import REPRESENTATIONS, Representation
 from .takes import choose_takes
@@ -126,7 +126,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         the aligned rate.
     fill : {None, "impute"}
         Missing grid cells raise an error listing them (``None``), or are
-        filled by low-rank imputation (:func:`~motion_tensor.tensor.decomposition.impute_missing`).
+        filled by low-rank imputation (:func:`~motion_tensor.tensor.imputation.impute_missing`).
     takes : {"common", "all"}
         When actors recorded a style a different number of times:
         ``"common"`` keeps the first k takes of every group (k the fewest a
@@ -144,7 +144,7 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
         ``align(motions, reference_index) -> motions`` replaces the step.
     impute_ranks : sequence, optional
         Ranks of the imputation model (one per tensor axis), see
-        :func:`~motion_tensor.tensor.decomposition.impute_missing`.
+        :func:`~motion_tensor.tensor.imputation.impute_missing`.
     skeleton : Skeleton, optional
         The rig the model is built on; default the reference clip's.
     retarget : bool

@@ -1,4 +1,4 @@
-"""N-mode SVD (HOSVD), HOOI and low-rank imputation of dense tensors.
+"""N-mode SVD (HOSVD) and HOOI of dense tensors (low-rank imputation: :mod:`.imputation`).
 
 The N-mode singular value decomposition of De Lathauwer, De Moor &
 Vandewalle (2000) writes a tensor ``A`` of shape ``(n_1, ..., n_N)`` as
@@ -68,8 +68,7 @@ from ..errors import MotionTensorError
 
 __all__ = [
     "unfold", "fold", "mode_dot", "multi_mode_dot", "full_ranks", "hosvd", "partial_hosvd",
-    "mode_singular_values", "leading_left_singular_vectors", "hooi", "per_mode_mean_fill",
-    "truncated_hosvd_projection", "impute_missing", "single_blas_thread",
+    "mode_singular_values", "leading_left_singular_vectors", "hooi", "single_blas_thread",
 ]
 
 
@@ -474,118 +473,3 @@ def hooi(array: np.ndarray, ranks: Sequence[int | None] | None = None, n_iter_ma
         if converged:
             break
     return core, factors, n_iter
-
-
-def per_mode_mean_fill(array: np.ndarray, observed: np.ndarray, first_natural: int) -> np.ndarray:
-    """Initial guess for unobserved cells: the mean of the observed cells that differ in one mode.
-
-    ``observed`` covers the trailing (natural) axes from ``first_natural`` on;
-    for each of those modes the cells sharing all other labels are averaged,
-    and the averages of all modes are pooled by their counts.  Cells with no
-    such neighbour get the mean of all observed cells.
-    """
-    natural_axes = range(first_natural, array.ndim)
-    weight = observed.astype(float)
-    expand = (None,) * first_natural  # broadcast the cell mask over the technical axes
-    values = array * weight[expand]
-    total = np.zeros(array.shape)
-    count = np.zeros(observed.shape)
-    for axis in natural_axes:
-        total = total + values.sum(axis=axis, keepdims=True)
-        count = count + weight.sum(axis=axis - first_natural, keepdims=True)
-    grand = values.sum(axis=tuple(natural_axes)) / weight.sum()
-    neighbour_mean = np.divide(total, count[expand], out=np.zeros(array.shape),
-                               where=count[expand] > 0)
-    fallback = np.broadcast_to(grand[(...,) + (None,) * observed.ndim], array.shape)
-    return np.where((count > 0)[expand], neighbour_mean, fallback)
-
-
-@single_blas_thread()
-def truncated_hosvd_projection(array: np.ndarray, ranks: Sequence[int], modes: Sequence[int]) -> np.ndarray:
-    """The truncated HOSVD's reconstruction ``multi_mode_dot(*hosvd(array, ranks))``, cheaply.
-
-    Every HOSVD factor is the leading left singular basis of its mode's
-    unfolding of ``array`` itself, so the reconstruction is ``array``
-    multiplied in each mode by the projector ``U_k U_k^T``.  At full rank
-    that projector leaves ``array`` unchanged (``U_k`` spans the unfolding's
-    column space): only the truncated ``modes`` need a factor and a product.
-    """
-    projectors = [None] * array.ndim
-    for k in modes:
-        factor = leading_left_singular_vectors(unfold(array, k), ranks[k])[0]
-        projectors[k] = factor @ factor.T
-    return multi_mode_dot(array, projectors) if modes else np.array(array, dtype=float)
-
-
-@single_blas_thread()
-def impute_missing(array: np.ndarray, observed: np.ndarray, ranks: Sequence[int | None] | None = None,
-                   n_iter_max: int = 100, tol: float = 1e-8) -> tuple[np.ndarray, int]:
-    """Fill unobserved cells of a tensor by EM with a truncated HOSVD.
-
-    Parameters
-    ----------
-    array : ndarray
-        The tensor; values in unobserved cells are ignored.
-    observed : ndarray of bool
-        Mask over the *trailing* axes of ``array`` (the natural modes, whose
-        entries are whole motions): ``True`` where the cell was recorded.
-    ranks : sequence of int or None, optional
-        Ranks of the low-rank model, one per axis of ``array``.  The default
-        keeps every axis at full rank except the last natural mode (the
-        repetitions, by the package's mode order), which gets rank 1: takes
-        of one actor and style differ by little more than noise, so a
-        missing take is one pattern scaled by its take's loading, fitted to
-        all recorded cells.  At full rank in every mode the model would fit
-        any fill exactly and nothing would be learnt.
-        ``tests/tensor/test_tensor_real.py`` checks that this default beats the
-        per-mode-mean start on HDM05 grabHighR + depositFloorR with every
-        cell hidden in turn.
-    n_iter_max : int
-        Maximum EM iterations.
-    tol : float
-        Stop when the filled values change by less than ``tol`` relative to
-        the norm of the observed data.
-
-    Returns
-    -------
-    filled : ndarray
-        ``array`` with observed cells unchanged and unobserved ones imputed.
-    n_iter : int
-        Iterations performed.
-
-    Notes
-    -----
-    Starts from the per-mode mean (the mean of the observed cells that
-    differ from a missing one in a single natural mode), then alternates a
-    truncated HOSVD of the completed tensor (M-step; only its truncated modes
-    are decomposed, see :func:`truncated_hosvd_projection`) with replacing the
-    missing cells by its reconstruction (E-step), the classic EM scheme for
-    low-rank completion (e.g. Tomasi & Bro, "PARAFAC and missing values",
-    Chemometr. Intell. Lab. Syst. 75, 2005, for the CP analogue).
-    """
-    array = np.asarray(array, dtype=float)
-    observed = np.asarray(observed, dtype=bool)
-    first_natural = array.ndim - observed.ndim
-    if first_natural < 0 or array.shape[first_natural:] != observed.shape:
-        raise MotionTensorError(
-            f"observed mask of shape {observed.shape} must match the trailing axes of {array.shape}")
-    if not observed.any():
-        raise MotionTensorError("cannot impute a tensor with no observed cell")
-    if ranks is None:
-        ranks = [None] * (array.ndim - 1) + [1]
-    missing = ~observed[(None,) * first_natural]
-    filled = np.where(missing, per_mode_mean_fill(array, observed, first_natural), array)
-    if observed.all():
-        return filled, 0
-    ranks = _checked_ranks(array.shape, ranks)
-    truncated = [k for k, (rank, top) in enumerate(zip(ranks, full_ranks(array.shape))) if rank < top]
-    scale = np.linalg.norm(np.where(missing, 0.0, array)) or 1.0
-    n_iter = 0
-    for n_iter in range(1, n_iter_max + 1):
-        model = truncated_hosvd_projection(filled, ranks, truncated)
-        updated = np.where(missing, model, array)
-        change = np.linalg.norm(updated - filled) / scale
-        filled = updated
-        if change < tol:
-            break
-    return filled, n_iter

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from motion_tensor.errors import MotionTensorError
-from motion_tensor.tensor.decomposition import (fold, full_ranks, hooi, hosvd, impute_missing,
-                                                mode_dot, mode_singular_values, multi_mode_dot,
-                                                partial_hosvd, truncated_hosvd_projection, unfold)
+from motion_tensor.tensor.decomposition import (fold, full_ranks, hooi, hosvd, mode_dot,
+                                                mode_singular_values, multi_mode_dot, partial_hosvd, unfold)
+from motion_tensor.tensor.imputation import impute_missing, per_mode_mean_fill, truncated_hosvd_projection
 from tolerances import (EPS, eigen_residual_tolerance, full_rank_tolerance, orthonormality_tolerance,
                         product_tolerance, singular_vector_tolerance, truncation_tolerance)
 
@@ -180,6 +180,44 @@ def test_imputation_recovers_a_hidden_cell_of_a_low_rank_tensor():
     truth = a[:, :, 1, 2]
     assert np.linalg.norm(filled[:, :, 1, 2] - truth) < 1e-3 * np.linalg.norm(baseline - truth)
     assert n_iter > 1
+
+
+def test_per_mode_mean_fill_pools_the_observed_cells_on_each_fibre():
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((5, 4, 3, 2, 3))
+    observed = np.ones((3, 2, 3), bool)
+    observed[1, 0, 2] = observed[1, 1, 2] = observed[0, 0, 2] = False
+    lonely = np.zeros((3, 2, 3), bool)
+    lonely[2, 1, 0] = True
+    filled = per_mode_mean_fill(a, observed, 2)
+    for cell in [(1, 0, 2), (0, 0, 2)]:
+        pooled = [a[(slice(None), slice(None)) + other] for mode in range(3) for i in range(observed.shape[mode])
+                  for other in [cell[:mode] + (i,) + cell[mode + 1:]] if observed[other]]
+        expected = np.mean(pooled, axis=0)
+        assert np.max(np.abs(filled[(slice(None), slice(None)) + cell] - expected)) <= 16 * EPS * np.abs(a).max()
+    only = per_mode_mean_fill(a, lonely, 2)   # a cell with no observed neighbour takes the mean of all
+    assert np.max(np.abs(only[:, :, 0, 0, 2] - a[:, :, 2, 1, 0])) <= 4 * EPS * np.abs(a).max()
+
+
+def test_imputation_in_cell_space_is_the_whole_tensor_em():
+    """Truncating natural modes only, EM runs on the cells' Gram matrix: the same iterates as a
+    truncated HOSVD of the whole completed tensor per iteration, up to rounding."""
+    rng = np.random.default_rng(5)
+    a = rng.standard_normal((9, 7, 4, 3, 3))
+    observed = np.ones((4, 3, 3), bool)
+    observed[1, 2, 0] = observed[3, 0, 2] = False
+    missing = ~observed[None, None]
+    for ranks in [(9, 7, 4, 3, 1), (9, 7, 2, 2, 2)]:
+        truncated = [k for k, (r, top) in enumerate(zip(ranks, full_ranks(a.shape))) if r < top]
+        iterate = np.where(missing, per_mode_mean_fill(a, observed, 2), a)
+        bound = 16 * EPS * np.abs(a).max()
+        for n_iter in range(1, 4):
+            iterate = np.where(missing, truncated_hosvd_projection(iterate, ranks, truncated), a)
+            bound += truncation_tolerance(iterate, ranks)
+            filled, done = impute_missing(a, observed, ranks, n_iter_max=n_iter, tol=0.0)
+            assert done == n_iter
+            assert np.array_equal(filled[:, :, observed], a[:, :, observed])
+            assert np.max(np.abs(filled - iterate)) <= bound
 
 
 def test_decompositions_run_on_one_blas_thread_and_give_the_pool_back(monkeypatch):

@@ -9,7 +9,7 @@ from motion_tensor.physics.facing import up_rotation
 from motion_tensor.rotations import quat_apply, quat_multiply
 from motion_tensor.warping import align_motions
 from motion_tensor.tensor import MotionModel, Preparation, build_tensor, load_model, pca_baseline
-from motion_tensor.tensor.decomposition import per_mode_mean_fill, impute_missing
+from motion_tensor.tensor.imputation import impute_missing, per_mode_mean_fill
 from motion_tensor.tensor.metrics import _dof_matrix, e_mot
 from tolerances import (EPS, angle_tolerance, full_rank_tolerance, projection_tolerance,
                         residual_tolerance, synthesis_tolerance)
