@@ -51,7 +51,11 @@ grabHighR + depositFloorR 1.25x (1.19-1.27), 1.19x; hopBothLegs1hops + throwBask
 3.55x, 1.66x).  With the lazily scored twist trials and the repair's windowed kinematics (5 rounds):
 1.19x (1.16-1.23), 2.67x (2.50-2.78), 1.32x (1.20-1.37).  With the repair's sign continuity over the
 frames it changed and clean clips passed at one step pass (5 rounds): 1.13x (1.08-1.17), 2.43x
-(2.37-2.51), 1.33x (1.29-1.33); grab+deposit's glitch repair 0.045 -> 0.039 s.
+(2.37-2.51), 1.33x (1.29-1.33); grab+deposit's glitch repair 0.045 -> 0.039 s.  With the imputation's
+EM on the cells' Gram matrix (two runs of 5 rounds): 1.13-1.14x, 2.20-2.33x, 1.19x (1.18-1.20) and
+1.21x (1.01-1.25): hop+jog's imputation 0.028 -> 0.002 s; what it still spends over the switches off
+(+0.04 s) is its references of their own: warping (+0.02 s: slerping every 120 Hz frame of the
+longer reference, of which the 30 Hz cells keep one in four; DTW against it), signs and the rest.
 hopBothLegs1hops + throwBasketball's excess is the glitch repair of its throwBasketball takes
 (0.28 s of 0.66: ten clips with glitches, 10-90 ms each) and its references of their own
 (103 frames instead of 21: warping, signs, imputation and the rest +0.03 s each); with the
