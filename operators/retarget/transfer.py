@@ -3,7 +3,7 @@ foot fix, what the animator sees of the feet, and the live path's rewrite of the
 
 The core transfers the world-space bone orientations (:func:`~motion_tensor.retarget.retarget`);
 the feet are then held where they land on the source's floor carried onto the rig
-(:func:`~motion_tensor.physics.contacts.fix_foot_skate`) with the source's contacts: a clip's
+(:func:`~motion_tensor.retarget.feet.feet_on_floor`) with the source's contacts: a clip's
 own, or for the synthesis target the model's cells weighted by the sliders, not the skating
 output's (its own contacts only where a mode's weights sum to 0 and no share can be taken).
 """
@@ -14,10 +14,10 @@ import bpy
 import numpy as np
 
 from ...motion_tensor.errors import MotionTensorError
-from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, find_floor, fix_foot_skate, \
-    foot_contacts
+from ...motion_tensor.physics.contacts import blended_contacts, cell_contacts, find_floor, foot_contacts
 from ...motion_tensor.quality import NEAR_FLOOR, motion_quality
 from ...motion_tensor.retarget import floor_on_target, retarget
+from ...motion_tensor.retarget.feet import feet_on_floor
 from ..names import LIVE_RETARGET_PROPERTY, SKELETON_ID_PROPERTY
 from .bone_maps import map_for, store_map
 from .keying import key_retarget
@@ -68,8 +68,7 @@ def retargeted(motion, target_skeleton, pairs: dict, contacts=None, fix_feet: bo
     before = motion_quality(result, on_target) if measure else None
     after = before
     if fix_feet:
-        result = fix_foot_skate(result, foot_contacts(motion, floor) if contacts is None else contacts,
-                                floor=on_target)
+        result = feet_on_floor(motion, result, floor, foot_contacts(motion, floor) if contacts is None else contacts)
         after = motion_quality(result, on_target) if measure else None
     if scaled is not target_skeleton:
         result = result.copy(skeleton=target_skeleton, root_translation=result.root_translation / metres_per_unit)

@@ -7,6 +7,8 @@ the source; a capture floor may sit above 0 and tilt) carried onto the rig by th
 heights: its horizontal speed while within 3 cm (scaled) of that floor, and how far below it goes.
 """
 
+import importlib
+
 import bpy
 import numpy as np
 import pytest
@@ -20,7 +22,9 @@ def _skeleton(registered, obj):
     operators = registered.operators
     if obj.data.get(operators.names.SKELETON_ID_PROPERTY):
         return operators.bridge.skeleton_of(obj)
-    return operators.retarget.targets.target_skeleton(obj)
+    # Imported here: the live path and the operators load it only when they first retarget.
+    targets = importlib.import_module(f"{operators.__name__}.retarget.targets")
+    return targets.target_skeleton(obj)
 
 
 def _landmark_bones(registered, obj, landmark) -> list[str]:
