@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..rotations import quat_apply, quat_normalize
-from ..skeleton import Motion
+from ..skeleton import Motion, Skeleton
 from .landmarks import END_SITE_SUFFIX, BodyPoint, find_landmarks, side_and_part
 
 __all__ = ["facing_direction", "facing_directions", "heading_angle", "rest_forward", "up_rotation"]
@@ -94,14 +94,44 @@ def _hip_axes(motion: Motion, hips) -> np.ndarray | None:
         hips = motion.skeleton.__dict__["_facing_hips"]
         if hips is None:
             return None
-    skel = motion.skeleton
-    columns = {name: j for j, name in enumerate(skel.names)}
-    ends = sorted({skel.index(ref.removesuffix(END_SITE_SUFFIX)) for point in hips
-                   for ref, _ in point.terms if ref not in columns})
-    for k, j in enumerate(ends):
-        columns[skel.names[j] + END_SITE_SUFFIX] = skel.n_joints + k
-    positions = np.moveaxis(motion.positions(end_sites=ends), 1, 0)     # (J + E, F, 3)
+    skel, joints, columns, ends = _hip_chain(motion.skeleton, hips)
+    # Only the hips' chains go through the kinematics: a pass costs per tree level, and the
+    # chains end two levels down where the whole body has ten (HDM05).  Each point is computed
+    # by the same operations on the same values as in the whole body's pass, so bit for bit.
+    chain = Motion(skel, motion.fps, motion.root_translation, motion.rotations[:, joints],
+                   offsets=None if motion.offsets is None else motion.offsets[:, joints])
+    chain.rotations = motion.rotations[:, joints]   # unit already: normalising again moves last bits
+    positions = np.moveaxis(chain.positions(end_sites=ends), 1, 0)     # (J + E, F, 3)
     return _point(positions, columns, hips[0]) - _point(positions, columns, hips[1])
+
+
+def _hip_chain(skeleton, hips) -> tuple:
+    """The joints the hips refer to and their ancestors as a skeleton of their own, the
+    chain's joints in ``skeleton``, the hips' references' rows in its positions, and its
+    joints whose end sites they use; kept on the skeleton per set of references."""
+    references = tuple(sorted({ref for point in hips for ref, _ in point.terms}))
+    chains = skeleton.__dict__.setdefault("_facing_chains", {})
+    if references not in chains:
+        names = set(skeleton.names)
+        tips = {skeleton.index(ref.removesuffix(END_SITE_SUFFIX)) for ref in references
+                if ref not in names}
+        needed = tips | {skeleton.index(ref) for ref in references if ref in names}
+        for j in sorted(needed, reverse=True):
+            while j > 0:
+                j = int(skeleton.parents[j])
+                needed.add(j)
+        joints = np.array(sorted(needed), dtype=np.int64)
+        row = {int(j): k for k, j in enumerate(joints)}
+        ends = sorted(row[j] for j in tips)
+        chain = Skeleton([skeleton.names[j] for j in joints],
+                         [-1] + [row[int(skeleton.parents[j])] for j in joints[1:]],
+                         skeleton.offsets[joints], up_axis=skeleton.up_axis,
+                         end_sites={row[j]: skeleton.end_sites[j] for j in tips if j in skeleton.end_sites})
+        columns = {skeleton.names[j]: k for k, j in enumerate(joints)}
+        for k, j in enumerate(ends):
+            columns[chain.names[j] + END_SITE_SUFFIX] = len(joints) + k
+        chains[references] = (chain, joints, columns, ends)
+    return chains[references]
 
 
 def facing_direction(motion: Motion, frame: int = 0,

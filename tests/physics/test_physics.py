@@ -795,3 +795,32 @@ def test_paper_presets_warp_on_raw_vectors_and_others_unit_scaled():
     assert set(PAPER_PRESETS) == set(FEATURE_PRESETS) - {"full"}
     assert feature_group_size("full") == 3
     assert feature_group_size(["com_acc", "L:right_hand"]) == 3
+
+
+def test_the_hips_axis_from_their_chains_is_the_whole_bodys_bit_for_bit(mocap_dir, hdm05_clips):
+    # facing only runs the kinematics of the hips' chains (issue 21's build time); each point is
+    # the same operations on the same values as in the whole body's pass.
+    from motion_tensor.physics.facing import _hip_axes
+    from motion_tensor.physics.landmarks import find_landmarks
+    clips = hdm05_clips[::12] + [mt.load(mocap_dir / "bvh_fixtures/bvh-toolbox/walk01.bvh")]
+    for motion in clips + [clip[7] for clip in clips]:
+        points = find_landmarks(motion.skeleton).points
+        left, right = (motion.skeleton.index(points[side].terms[0][0]) for side in ("left_hip", "right_hip"))
+        whole = motion.positions()
+        assert np.array_equal(_hip_axes(motion, None), whole[:, left] - whole[:, right]), motion.name
+
+
+def test_the_hips_chains_take_end_sites_and_animated_offsets():
+    from motion_tensor.physics.facing import _hip_axes
+    from motion_tensor.physics.landmarks import BodyPoint
+    skel = Skeleton(["Hips", "Spine", "LeftUpLeg", "LeftLeg", "RightUpLeg"], [-1, 0, 0, 2, 0],
+                    [[0, 1, 0], [0, 0.2, 0], [0.1, 0, 0], [0, -0.4, 0], [-0.1, 0, 0]],
+                    end_sites={3: [0, -0.4, 0.1]})
+    rng = np.random.default_rng(5)
+    motion = Motion(skel, 30, rng.normal(size=(6, 3)), rng.normal(size=(6, 5, 4)),
+                    offsets=rng.normal(size=(6, 5, 3)))
+    hips = (BodyPoint((("LeftLeg.end", 0.5), ("LeftUpLeg", 0.5))), BodyPoint((("RightUpLeg", 1.0),)))
+    whole = motion.positions(end_sites=[3])
+    assert np.array_equal(_hip_axes(motion, hips), 0.5 * whole[:, 5] + 0.5 * whole[:, 2] - whole[:, 4])
+    with pytest.raises(MotionTensorError, match="without an end site.*RightUpLeg"):
+        _hip_axes(motion, (hips[0], BodyPoint((("RightUpLeg.end", 1.0),))))
