@@ -87,7 +87,8 @@ def prepared_clip(tensor, motion: Motion) -> tuple[np.ndarray, np.ndarray, dict 
         clip = orientation_filter(motion)
         clip = at_rate(clip, reference.fps)
         warped = normalize_root(align_motions([clip], reference=reference, features=preparation.features,
-                                              group_size=preparation.group_size, n_frames=n_frames)[0])
+                                              group_size=preparation.group_size, n_frames=n_frames,
+                                              fps=tensor.fps)[0])
     elif preparation.align is None:
         clip = warped = motion
     else:

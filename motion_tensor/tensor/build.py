@@ -56,10 +56,12 @@ def _named_features(features) -> bool:
 
 
 def _paper_alignment(motions: list[Motion], reference: int, features, group_size: int | None | str,
-                     groups: list[int] | None) -> tuple[list[Motion], dict[int, int], list[Motion]]:
+                     groups: list[int] | None, fps: float | None
+                     ) -> tuple[list[Motion], dict[int, int], list[Motion]]:
     """The paper's preprocessing up to the warping (§4.2): filter, time-warp to the reference (each of
-    ``groups`` to its own), root-normalise; ``{group: its reference's index}`` (None: the one group);
-    and the filtered clips (the tensor keeps its references so).
+    ``groups`` to its own; sampled at ``fps``'s frames where the rates allow, see
+    :func:`~motion_tensor.warping.align_motions`), root-normalise; ``{group: its reference's index}``
+    (None: the one group); and the filtered clips (the tensor keeps its references so).
 
     The steps of :func:`motion_tensor.preprocess.preprocess` in its order,
     run on the whole set so the reference is filtered once.
@@ -69,7 +71,7 @@ def _paper_alignment(motions: list[Motion], reference: int, features, group_size
     references = {None: reference} if groups is None else group_references(filtered, groups, reference)
     return [normalize_root(m) for m in align_motions(filtered, reference=references if groups else reference,
                                                      features=features, group_size=group_size,
-                                                     groups=groups)], references, filtered
+                                                     groups=groups, fps=fps)], references, filtered
 
 
 def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "style", "repetition"),
@@ -204,7 +206,8 @@ def build_tensor(motions: Sequence[Motion], modes: Sequence[str] = ("actor", "st
     groups = reference_groups(motions, "style", references) \
         if align == "dtw" and ("style" in modes or references == "per_style") else None
     if align == "dtw":
-        warped, group_refs, filtered = _paper_alignment(motions, reference_index, features, group_size, groups)
+        warped, group_refs, filtered = _paper_alignment(motions, reference_index, features, group_size, groups,
+                                                        fps if n_frames is None else None)
     elif align is None:
         warped = motions
     elif callable(align):

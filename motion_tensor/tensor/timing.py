@@ -46,8 +46,9 @@ def source_times(source: Motion, warped: Motion, n_frames: int) -> np.ndarray:
         frame_of[[0, -1]] = path[[0, -1], 0]   # the path's ends: the curve spans the whole clip
         rises = np.flatnonzero(np.r_[True, np.diff(frame_of) > 0])
         frame_of = np.interp(np.arange(warped.n_frames), rises, frame_of[rises])
-    positions = np.linspace(0.0, warped.n_frames - 1, n_frames)
-    return np.interp(positions, np.arange(warped.n_frames), frame_of) / source.fps
+    # a clip aligned at a lower rate than its reference's keeps the time map at the reference's frames
+    positions = np.linspace(0.0, len(frame_of) - 1, n_frames)
+    return np.interp(positions, np.arange(len(frame_of)), frame_of) / source.fps
 
 
 #: How far a timing blend may stretch beyond the recorded cells' durations (both ways).

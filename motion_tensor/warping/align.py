@@ -159,12 +159,14 @@ def warp_to_reference(motion: Motion, path, n_frames: int, fps: float | None = N
     return _sampled_along(motion, time_map(path, motion.n_frames, int(n_frames), rate), rate, path)
 
 
-def _sampled_along(motion: Motion, times: np.ndarray, rate: float, path: np.ndarray) -> Motion:
-    """The motion at fractional frames ``times`` (slerp and lerp between neighbours), at ``rate``."""
+def _sampled_along(motion: Motion, times: np.ndarray, rate: float, path: np.ndarray, step: int = 1) -> Motion:
+    """The motion at fractional frames ``times[::step]`` (slerp and lerp between neighbours), at
+    ``rate / step``; ``metadata["warping_times"]`` keeps all of ``times``."""
+    sampled = times[::step]
     last = motion.n_frames - 1
-    k = np.minimum(np.floor(times).astype(np.int64), max(last - 1, 0))
+    k = np.minimum(np.floor(sampled).astype(np.int64), max(last - 1, 0))
     following = np.minimum(k + 1, last)
-    fraction = times - k
+    fraction = sampled - k
     q = make_continuous(quat_normalize(motion.rotations), axis=0)
     # quat_slerp(q[k], q[following], fraction), with each pair's rotation between taken once: a clip
     # stretched onto a longer reference samples each pair of neighbouring frames several times
@@ -176,7 +178,7 @@ def _sampled_along(motion: Motion, times: np.ndarray, rate: float, path: np.ndar
         return x[k] + (x[following] - x[k]) * fraction.reshape((-1,) + (1,) * (x.ndim - 1))
 
     return motion.copy(
-        fps=rate, rotations=rotations,
+        fps=rate / step, rotations=rotations,
         root_translation=lerp(motion.root_translation),
         offsets=None if motion.offsets is None else lerp(motion.offsets),
         metadata={**motion.metadata, "warping_path": path, "warping_times": times})
@@ -359,7 +361,7 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
                   features: "str | Sequence[str] | Callable | Sequence[np.ndarray]" = "auto",
                   group_size: "int | None | str" = 3, levels: int = 6,
                   coarsest_hz: float = 4.0, groups: "Sequence[Hashable] | None" = None,
-                  n_frames: int | None = None) -> list[Motion]:
+                  n_frames: int | None = None, fps: float | None = None) -> list[Motion]:
     """Time-warp a set of motions onto a reference (paper §3.2), or each group onto its own.
 
     Each motion's features are aligned to its reference's features by
@@ -408,6 +410,11 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
     n_frames : int, optional
         The frame count the warped clips are stretched onto; default the longest
         reference's among the groups (a model's, to warp a new clip as its cells were).
+    fps : float, optional
+        The rate the results go on to (a tensor's 30 Hz): when the reference's rate is a whole
+        multiple of it, the clips are sampled only at the frames that
+        :func:`~motion_tensor.preprocess.resample` to it keeps (every fourth of 120 Hz), at
+        that rate; at other rates they stay at the reference's, for ``resample`` to take on.
 
     Returns
     -------
@@ -415,7 +422,8 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
         The warped motions, in input order; ``metadata["warping_path"]`` and
         ``metadata["warping_cost"]`` record each alignment onto its reference
         (the reference itself maps onto itself), ``metadata["warping_times"]``
-        the source frame at each result frame, ``metadata["warping_reference"]``
+        the source frame at each of the ``n_frames`` frames at the reference's rate (with
+        ``fps``, the results are their every ``rate / fps``-th), ``metadata["warping_reference"]``
         the reference's name and ``metadata["warping_reference_frames"]`` its
         frame count, ``metadata["warping_features"]`` the
         feature spec (``"auto"`` resolved; None for callables and arrays) and
@@ -473,6 +481,10 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
         n_frames = max(refs[g].n_frames for g in set(groups)) if motions else 0
     elif int(n_frames) < 1:
         raise MotionTensorError(f"align_motions: n_frames must be at least 1, got {n_frames}")
+    # Only the frames a resample to fps would keep (it slerps them by 0): the same samples, without
+    # its two normalisations.  Their signs are the source's continuous track's; continuity matters
+    # only between neighbouring kept frames, which consistent_quaternions compares (issue 21).
+    step = int(rate / fps) if fps is not None and float(rate / fps).is_integer() else 1
     aligned = []
     for index, (motion, group) in enumerate(zip(motions, groups)):
         ref = refs[group]
@@ -480,7 +492,7 @@ def align_motions(motions: Sequence[Motion], reference: "int | Motion | Mapping"
                                          levels=levels, coarsest_hz=coarsest_hz)
         path = _check_path(path, motion.n_frames, ref.n_frames, motion.name)
         times = _stretched(time_map(path, motion.n_frames, ref.n_frames, rate), int(n_frames))
-        warped = _sampled_along(motion, times, rate, path)
+        warped = _sampled_along(motion, times, rate, path, step)
         warped.metadata.update(warping_cost=cost, warping_reference=ref.name,
                                warping_reference_frames=ref.n_frames,
                                warping_features=features if _is_spec(features) else None,

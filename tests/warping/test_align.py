@@ -230,3 +230,27 @@ def test_warped_clips_are_as_smooth_as_their_clips(mocap_dir):
     for clip, warped in zip(clips, aligned):
         times = warped.metadata["warping_times"]
         assert times[0] == 0 and times[-1] == clip.n_frames - 1 and np.all(np.diff(times) > 0)
+
+
+def test_clips_sampled_at_a_lower_rates_frames_are_the_warped_clips_resampled(mocap_dir):
+    """Issue 21's build time: at 30 Hz of a 120 Hz reference, align_motions(fps=30) samples the
+    time map at every fourth frame only; resample keeps those frames (slerp by 0), so the same
+    frames within the two normalisations resample applies (each NORMALISATION_ROUNDING) and one
+    sign per neighbouring kept frames (continuity taken at 30 Hz)."""
+    from motion_tensor import load_many
+    from motion_tensor.preprocess import resample
+    files = hdm05_classes(mocap_dir)["hopBothLegs1hops"]
+    clips = load_many([files[0], files[4], files[8]])
+    warped = align_motions(clips)
+    sampled = align_motions(clips, fps=30)
+    assert {m.fps for m in warped} == {120.0} and {m.fps for m in sampled} == {30.0}
+    for full, kept in zip(warped, sampled):
+        expected = resample(full, fps=30)
+        assert kept.n_frames == expected.n_frames
+        assert np.array_equal(kept.root_translation, expected.root_translation)
+        assert np.array_equal(kept.metadata["warping_times"], full.metadata["warping_times"])
+        difference = make_continuous(kept.rotations) - make_continuous(expected.rotations)
+        assert np.abs(difference).max() <= 2 * NORMALISATION_ROUNDING
+    # 120 Hz is no whole multiple of 50: the clips stay at the reference's rate, as without fps
+    for full, other in zip(warped, align_motions(clips, fps=50)):
+        assert other.fps == 120.0 and np.array_equal(other.rotations, full.rotations)
