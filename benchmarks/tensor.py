@@ -60,6 +60,11 @@ hopBothLegs1hops + throwBasketball's excess is the glitch repair of its throwBas
 (0.28 s of 0.66: ten clips with glitches, 10-90 ms each) and its references of their own
 (103 frames instead of 21: warping, signs, imputation and the rest +0.03 s each); with the
 switches off the build still keeps the sign and twist stage (0.03 s) that has no switch.
+With facing's kinematics over the hips' chains only and the warped clips sampled at the 30 Hz
+frames the tensor keeps (5 rounds): 0.99x (0.98-1.03), 2.16x (2.07-2.16), 1.03x (0.99-1.04);
+/ switches off 1.17x, 2.24x, 1.16x (the off build gains the same).  hop+throw's excess is now
+almost all its throwBasketball takes' glitch repair (0.21 s of 0.47: ten clips, 6-61 ms each,
+HDM_tr_throwBasketball_014 61 ms; no single hot spot, 162 kinematics passes 0.06 s).
 
 Usage::
 
