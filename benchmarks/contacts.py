@@ -67,6 +67,10 @@ their shanks: 104, 71, 73, 44 and 69; what fails is hop reconstructions' floor, 
 reconstructions' femur pop, and on one reference toe speed (two of those also 1.0-1.4 cm low).
 Counting a hop's apex as flight (root above where it stands, toes 6 cm up): 104, 79, 75, 45 and
 70; off the floor on the default build: 6/8 dg/jog reconstructions, and 6/8 bk/hop/1 at its timing.
+With a held foot giving up the least share of its hold (steps of 0.05) that keeps each hip under
+the motion's own p99 pop + 1.5 deg/frame: 104, 48, 81, 72 and 79 (from 104, 48, 80, 71, 75); no
+pop failure is left on the default build; off the floor: 6/8 dg/jog/1 as stored, and at its
+timing bk/hop/1 and dg/jog/1-2.  Sinking the root there instead (searched the same way) lost 1-5.
 
 Timed in the same run, for scale: forward kinematics of the same motion and
 ``MotionModel.synthesize``.  Needs the shared clips (``MOTION_TENSOR_DATA``,

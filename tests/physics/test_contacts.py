@@ -385,6 +385,25 @@ def test_fix_adds_no_pop_to_jog_reconstructions(hop_model, timing):
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
 
 
+@pytest.mark.parametrize("timing", [False, True], ids=["as stored", "own timing"])
+def test_a_held_foot_the_body_passes_fast_slides_rather_than_popping_the_hip(hop_model, timing):
+    # 6/8 jog reconstructions' stance feet glide at 1.2-1.5 m/s under a body at about 1.8 m/s:
+    # held for 3-5 frames, the femur turned 6-8 deg/frame against its own 3-5 (p99 pop +2.0 to
+    # +3.1 deg/frame on dg/2 and mm/2 as stored, dg/3, mm/2 and tr/1-3 at their timing).
+    from motion_tensor.tensor.timing import retime
+    _, model = hop_model
+    tensor = model.tensor
+    truncated = model.truncate({"frame": 6, "dof": 8})
+    jog = [cell for cell in tensor.cells()
+           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
+    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+               if timing else truncated.reconstruct(cell) for cell in jog]
+    fixed = [fix_foot_skate(m) for m in motions]
+    added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(motions, fixed)]
+    assert max(added) <= 2.0
+    assert max(motion_quality(f).toe_speed_low for f in fixed) <= 0.229
+
+
 def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_model, floor_measure):
     # Played at its cell's timing, a 20/26 reconstruction of tr's second hop slides its feet
     # into the landing at 0.7-1 m/s below the floor: too fast for a contact, they were lifted

@@ -55,12 +55,13 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, MIN_SLOPE_SPAN,
                      Floor, blended_contacts, cell_contacts, find_floor, foot_contacts, foot_skate)
 from .foot_fix import (BLEND_SECONDS, BODY_SMOOTHING, CATCH_UP_SPEED, CLEARANCE, HEIGHT_SMOOTHING, KNEE_BEND,
                        KNEE_SMOOTHING, MAX_DROP, MIN_SWING, SOFT_REACH, STANCE_HEIGHT, STANCE_SHARE, STANCE_SPEED,
-                       TOUCH_LIFT, fix_foot_skate)
+                       TOUCH_LIFT, HIP_POP_ADDED, SLIDE_STEP, fix_foot_skate)
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT",
            "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
            "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING",
-           "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE", "STANCE_SPEED", "Floor", "find_floor", "foot_contacts",
+           "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE", "STANCE_SPEED", "HIP_POP_ADDED",
+           "SLIDE_STEP", "Floor", "find_floor", "foot_contacts",
            "foot_skate",
            "fix_foot_skate",
            "cell_contacts", "blended_contacts"]

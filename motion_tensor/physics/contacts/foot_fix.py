@@ -16,7 +16,7 @@ from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT,
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
            "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING", "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE",
-           "STANCE_SPEED", "fix_foot_skate"]
+           "STANCE_SPEED", "HIP_POP_ADDED", "SLIDE_STEP", "fix_foot_skate"]
 
 #: The correction fades in and out over this long (s) on either side of a contact ...
 BLEND_SECONDS = 0.1
@@ -63,6 +63,12 @@ STANCE_SHARE = 0.7
 #: frames, its leg swung 5-7 cm a frame back to it and the hip popped (a 6/8 jog
 #: reconstruction's femur 10.8 deg/frame against its own 3.8, issue 22 §1).
 STANCE_SPEED = 1.5
+
+#: A hip may turn this much (radians per frame) faster than the motion's own p99 pop (and its
+#: own step) before its held foot slides ...
+HIP_POP_ADDED = np.radians(1.5)
+#: ... by the least multiple of this share of the foot's hold that brings it under.
+SLIDE_STEP = 0.05
 
 #: A knee bent less than this (radians) bends, when the fix bends it, towards its toes.
 KNEE_BEND = np.radians(10.0)
@@ -424,110 +430,156 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     drop = np.maximum(0.0, -r_up - np.sqrt(np.maximum(reach ** 2 - r_h2, 0.0)))
     drop = np.where(r_h2 < reach ** 2, np.minimum(drop, MAX_DROP * reach), 0.0).max(axis=0)
     body -= _envelope_above(drop, blend)
-    hips = hips + body[:, None] * up
-    # Where a leg still cannot reach, its foot goes part of the way back to its own path
-    # (moved with the body): |fallback + k (goal - fallback) - hip| = reach.
-    fallback = ankles + body[:, None] * up
-    towards = goals - fallback
-    start = fallback - hips
-    a = np.maximum(np.sum(towards * towards, -1), 1e-18)
-    b = np.sum(towards * start, -1)
-    c = np.sum(start * start, -1) - reach ** 2
-    share = np.clip((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0, 1.0)
-    share = np.clip(_envelope_below(share, blend), 0.0, 1.0)
-    goals = fallback + share[..., None] * towards
-    goals = hips + _soft_reach(goals - hips, thigh + shank, reach)
-    # Released feet follow their own path: still never below the floor.
-    lowest = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
-    goals[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
+    own_hips, held_goals = hips, goals
 
-    world, row = _world_rotations(motion, list(feet.legs.ravel()))
-    knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
-    hinges = _hinge_knees(skel, feet.legs)
-    left = hips[0] - hips[1]                                          # (F, 3)
-    budget = _own_pop(motion)
-    turns = []
-    for side in range(2):
-        knee = int(knee_joints[side])
-        parent_world = world[:, row[skel.parents[knee]]]
-        if knee in hinges:
-            axis_local, sign = hinges[knee]
-            axis = quat_apply(parent_world, axis_local)
-            local = motion.rotations[:, knee]
-            flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
-            flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
-        else:
-            # The knee bends about thigh x shank, turned to the side a knee flexes to: the
-            # body's left (a shank swung back from the thigh turns about it, whichever way
-            # the thigh points).  A leg near straight has a bend axis of no sign, which
-            # would flip from frame to frame and bend the knee backwards in every other
-            # one; below KNEE_BEND the body's axis takes over smoothly.
-            lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
-            bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
-            along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
-                                                                  keepdims=True), 1e-12)
-            straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
-            straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
-            bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
-            room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
-            axis = bent + room[:, None] * straight
-            axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
-            # Then it turns as a hinge about that axis does, never past straight: of the two
-            # solutions the one bending forwards (a turn about thigh x shank bends further).
-            flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
-                                     np.sum(thigh[side] * shank[side], -1))
-            sign = 1.0
-        angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
-                           flexion_now, sign)
-        angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
-        angle = _rate_limited_turn(angle, flexion_now, sign, budget)
-        angle = np.where(sign * (flexion_now + angle) >= 0.0, angle, -flexion_now)
-        bend = axis_angle_quat(axis, angle)
-        leg = quat_apply(bend, shank[side]) + thigh[side]
-        turns.append((swing_between(leg, goals[side] - hips[side]), bend))
+    def solve(body: np.ndarray, slide: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The legs' rotations and the root's translation with the root moved by ``body`` and
+        the held feet giving up the share ``slide`` (per frame) of their horizontal shift."""
+        held = held_goals if slide is None else \
+            held_goals - slide[None, :, None] * _horizontal(feet, held_goals - ankles)
+        hips = own_hips + body[:, None] * up
+        # Where a leg still cannot reach, its foot goes part of the way back to its own path
+        # (moved with the body): |fallback + k (goal - fallback) - hip| = reach.
+        fallback = ankles + body[:, None] * up
+        towards = held - fallback
+        start = fallback - hips
+        a = np.maximum(np.sum(towards * towards, -1), 1e-18)
+        b = np.sum(towards * start, -1)
+        c = np.sum(start * start, -1) - reach ** 2
+        share = np.clip((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0, 1.0)
+        share = np.clip(_envelope_below(share, blend), 0.0, 1.0)
+        goals = fallback + share[..., None] * towards
+        goals = hips + _soft_reach(goals - hips, thigh + shank, reach)
+        # Released feet follow their own path: still never below the floor.
+        lowest = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
+        goals[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
 
-    chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
-    world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
-                                  + list(skel.parents[feet.legs[:, 0]]) + list(ankle_joints))
-    new_world = world.copy()
-    for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
-        thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
-        new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
-        new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
-                                                 world[:, shank_rows])
-    # A foot keeps its world orientation near the floor (its roll on a contact, its toe clear of
-    # the floor in a step) but turns with its shank well clear of it: there the ankle took the
-    # shank's whole correction on top of its own motion (+4-6 deg/frame of pop on grab/deposit
-    # reconstructions).
-    clear = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
-    clear = gaussian_filter1d(_smoothstep(np.clip(clear / CLEARANCE - 3.0, 0.0, 1.0)),
-                              BLEND_SECONDS * fps, axis=-1, mode="nearest")
-    for side, (turn, bend) in enumerate(turns):
-        ankle = row[ankle_joints[side]]
-        spin = quat_multiply(turn, bend)
-        kept, turned = world[:, ankle], quat_multiply(spin, world[:, ankle])
-        turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
-        # Turned, the toe may dip below the floor the kept foot cleared (a 22-frame jog's
-        # foot swinging low, -1.4 cm): the foot turns only as far as its lowest point stays
-        # above the floor there (the turn's share taken as linear in the heights), smoothly.
-        around = feet.points[side] - ankles[side][:, None]
-        kept_low = floor.heights(goals[side][:, None] + around, feet.up).min(axis=-1)
-        turned_low = floor.heights(goals[side][:, None] + quat_apply(spin[:, None], around),
-                                   feet.up).min(axis=-1)
-        dips = turned_low < np.minimum(kept_low, 0.0)
-        allowed = np.where(dips, np.clip(kept_low, 0.0, None)
-                           / np.maximum(kept_low - turned_low, 1e-12), 1.0)
-        share = np.minimum(clear[side], np.clip(_envelope_below(allowed, blend), 0.0, 1.0))
-        mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
-        new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
-    rotations = motion.rotations.copy()
-    for joint in feet.legs.reshape(-1):
-        parent = skel.parents[joint]
-        rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
-                                            new_world[:, row[joint]])
-    root = motion.root_translation + body[:, None] * up
+        world, row = _world_rotations(motion, list(feet.legs.ravel()))
+        knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
+        hinges = _hinge_knees(skel, feet.legs)
+        left = hips[0] - hips[1]                                          # (F, 3)
+        budget = _own_pop(motion)
+        turns = []
+        for side in range(2):
+            knee = int(knee_joints[side])
+            parent_world = world[:, row[skel.parents[knee]]]
+            if knee in hinges:
+                axis_local, sign = hinges[knee]
+                axis = quat_apply(parent_world, axis_local)
+                local = motion.rotations[:, knee]
+                flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
+                flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
+            else:
+                # The knee bends about thigh x shank, turned to the side a knee flexes to: the
+                # body's left (a shank swung back from the thigh turns about it, whichever way
+                # the thigh points).  A leg near straight has a bend axis of no sign, which
+                # would flip from frame to frame and bend the knee backwards in every other
+                # one; below KNEE_BEND the body's axis takes over smoothly.
+                lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
+                bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
+                along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
+                                                                      keepdims=True), 1e-12)
+                straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
+                straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
+                bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
+                room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
+                axis = bent + room[:, None] * straight
+                axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
+                # Then it turns as a hinge about that axis does, never past straight: of the two
+                # solutions the one bending forwards (a turn about thigh x shank bends further).
+                flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
+                                         np.sum(thigh[side] * shank[side], -1))
+                sign = 1.0
+            angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
+                               flexion_now, sign)
+            angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
+            angle = _rate_limited_turn(angle, flexion_now, sign, budget)
+            angle = np.where(sign * (flexion_now + angle) >= 0.0, angle, -flexion_now)
+            bend = axis_angle_quat(axis, angle)
+            leg = quat_apply(bend, shank[side]) + thigh[side]
+            turns.append((swing_between(leg, goals[side] - hips[side]), bend))
+
+        chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
+        world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
+                                      + list(skel.parents[feet.legs[:, 0]]) + list(ankle_joints))
+        new_world = world.copy()
+        for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
+            thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
+            new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
+            new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
+                                                     world[:, shank_rows])
+        # A foot keeps its world orientation near the floor (its roll on a contact, its toe clear of
+        # the floor in a step) but turns with its shank well clear of it: there the ankle took the
+        # shank's whole correction on top of its own motion (+4-6 deg/frame of pop on grab/deposit
+        # reconstructions).
+        clear = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
+        clear = gaussian_filter1d(_smoothstep(np.clip(clear / CLEARANCE - 3.0, 0.0, 1.0)),
+                                  BLEND_SECONDS * fps, axis=-1, mode="nearest")
+        for side, (turn, bend) in enumerate(turns):
+            ankle = row[ankle_joints[side]]
+            spin = quat_multiply(turn, bend)
+            kept, turned = world[:, ankle], quat_multiply(spin, world[:, ankle])
+            turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
+            # Turned, the toe may dip below the floor the kept foot cleared (a 22-frame jog's
+            # foot swinging low, -1.4 cm): the foot turns only as far as its lowest point stays
+            # above the floor there (the turn's share taken as linear in the heights), smoothly.
+            around = feet.points[side] - ankles[side][:, None]
+            kept_low = floor.heights(goals[side][:, None] + around, feet.up).min(axis=-1)
+            turned_low = floor.heights(goals[side][:, None] + quat_apply(spin[:, None], around),
+                                       feet.up).min(axis=-1)
+            dips = turned_low < np.minimum(kept_low, 0.0)
+            allowed = np.where(dips, np.clip(kept_low, 0.0, None)
+                               / np.maximum(kept_low - turned_low, 1e-12), 1.0)
+            share = np.minimum(clear[side], np.clip(_envelope_below(allowed, blend), 0.0, 1.0))
+            mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
+            new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
+        rotations = motion.rotations.copy()
+        for joint in feet.legs.reshape(-1):
+            parent = skel.parents[joint]
+            rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
+                                                new_world[:, row[joint]])
+        return rotations, motion.root_translation + body[:, None] * up
+
+    # A held foot the body passes fast swings its hip faster than the motion ever does (a 6/8
+    # jog reconstruction's foot gliding 1.2-1.5 m/s, held 3-5 frames: the femur 6-8 deg/frame
+    # against its own 3-5): there the foot slides as far as brings the hip under its budget.
+    rotations, root = solve(body, _hip_slide(motion, feet.legs[:, 0], solve, body, blend))
     return motion.copy(rotations=rotations, root_translation=root,
                        metadata={**motion.metadata, "foot_skate_fixed": True})
+
+
+def _hip_slide(motion: Motion, hips: np.ndarray, solve, body: np.ndarray, blend: int) -> np.ndarray | None:
+    """``(F,)`` share of the held feet's horizontal shift to give up, per frame (None: none):
+    where ``solve(body)`` turns a hip faster than the motion's own p99 pop plus
+    :data:`HIP_POP_ADDED` and than the hip's own step, the least share (in steps of
+    :data:`SLIDE_STEP`, eased in and out over ``blend`` frames) with which it no longer does."""
+    if motion.n_frames < 2:
+        return None
+
+    def steps(rotations):
+        return np.stack([quat_angle(rotations[1:, j], rotations[:-1, j]) for j in hips])
+
+    limit = np.maximum(_own_pop(motion) + HIP_POP_ADDED, steps(motion.rotations))
+    over = (steps(solve(body)[0]) > limit).any(axis=0)
+    if not over.any():
+        return None
+    frames = np.arange(motion.n_frames)
+    # Per run of popping steps (step t goes from frame t to t + 1): its frames, eased out
+    # either side, the frames it is judged on and its share so far.
+    bumps = []
+    for start, stop in _runs(over):
+        ease = np.minimum(frames - (start - blend), stop + blend - frames) / blend
+        bumps.append((_smoothstep(np.clip(ease, 0.0, 1.0)),
+                      slice(max(0, start - blend), stop + blend)))
+    shares = np.zeros(len(bumps))
+    popping = np.ones(len(bumps), dtype=bool)
+    slide = np.zeros(motion.n_frames)
+    while popping.any() and shares.min() < 1.0:
+        shares = np.where(popping, np.minimum(shares + SLIDE_STEP, 1.0), shares)
+        slide = np.max([share * profile for share, (profile, _) in zip(shares, bumps)], axis=0)
+        still = (steps(solve(body, slide)[0]) > limit).any(axis=0)
+        popping &= np.array([still[judged].any() for _, judged in bumps]) & (shares < 1.0)
+    return slide
 
 
 def _world_rotations(motion: Motion, joints) -> tuple[np.ndarray, np.ndarray]:
