@@ -93,7 +93,7 @@ STOPS = {
     "contacts": ["operators.retarget.transfer:synthesis_contacts"],
     "bone map, rig skeleton": ["operators.retarget.transfer:_live_rig"],
     "retarget": ["operators.retarget.transfer:retarget"],
-    "feet": ["operators.retarget.transfer:" + name for name in ("find_floor", "floor_on_target", "fix_foot_skate")],
+    "feet": ["operators.retarget.transfer:" + name for name in ("find_floor", "floor_on_target", "feet_on_floor")],
     "keying the target": ["operators.retarget.transfer:key_retarget"],
 }
 NESTED = {"synthesis": ("timing blend",)}
