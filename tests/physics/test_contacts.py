@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from rigs import humanoid
@@ -11,6 +13,7 @@ from motion_tensor.physics.contacts import (
     CONTACT_HEIGHT, RELEASE_HEIGHT, blended_contacts, fix_foot_skate, foot_contacts,
     foot_skate,
 )
+from motion_tensor.physics.contacts.detect import _foot_rig
 from motion_tensor.physics.landmarks import find_landmarks
 from motion_tensor.quality import motion_quality
 from motion_tensor.rotations import euler_to_quat, quat_angle
@@ -159,6 +162,19 @@ def test_fix_of_feet_standing_still_on_the_floor_changes_nothing():
     fixed = fix_foot_skate(motion, np.zeros((60, 2), dtype=bool))
     assert np.allclose(quat_angle(fixed.rotations, motion.rotations), 0.0, atol=1e-6)
     assert np.allclose(fixed.root_translation, motion.root_translation, atol=1e-9)
+
+
+def test_a_skeleton_built_anew_with_the_same_contents_finds_the_feet_found_before():
+    # The live path fixes a copy of the rig scaled to the source's size, built anew on every
+    # slider change: its feet are found once, and a skeleton that differs is not taken for it.
+    motion = standing(30, drift=0.1)
+    skel = motion.skeleton
+    rebuilt = motion.copy(skeleton=replace(skel))
+    smaller = motion.copy(skeleton=replace(skel, offsets=0.5 * skel.offsets))
+    assert _foot_rig(rebuilt) is _foot_rig(motion)
+    assert _foot_rig(smaller) is not _foot_rig(motion)
+    assert np.array_equal(_foot_rig(smaller).lower_body.offsets, 0.5 * _foot_rig(motion).lower_body.offsets)
+    assert np.array_equal(fix_foot_skate(rebuilt).rotations, fix_foot_skate(motion).rotations)
 
 
 def test_contacts_of_the_wrong_shape_are_refused():

@@ -6,6 +6,7 @@ them (:func:`foot_skate`) and a synthesis's contacts from its clips' (:func:`cel
 from __future__ import annotations
 
 import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -130,9 +131,45 @@ class _Feet:
     leg_points: np.ndarray   # (F, 2, 3, 3) hip, knee and ankle positions per side
 
 
-# Found once per skeleton (live synthesis fixes the same rig's feet on every slider change),
-# unless the reference pose decided which leg is the left one; entries go with their skeletons.
-_FOOT_RIGS: "weakref.WeakKeyDictionary[Skeleton, _FootRig]" = weakref.WeakKeyDictionary()
+class _SkeletonCache:
+    """Values found once per skeleton, looked up by the skeleton or by its contents: the live
+    path fixes the same rig's feet on every slider change, through a copy scaled to the source's
+    size that :func:`~motion_tensor.retarget.feet.feet_on_floor` builds anew each time (found
+    again each time, its foot rig took 1.4 ms of the 4.4 ms fix of a 78-frame walk).  Entries
+    go with their skeletons; of the contents, the last :attr:`SIZE` looked up are kept."""
+
+    SIZE = 8
+
+    def __init__(self):
+        self._by_skeleton: "weakref.WeakKeyDictionary[Skeleton, object]" = weakref.WeakKeyDictionary()
+        self._by_contents: "OrderedDict[tuple, object]" = OrderedDict()
+
+    @staticmethod
+    def _contents(skel: Skeleton) -> tuple:
+        rotations = None if skel.axis_rotations is None else np.asarray(skel.axis_rotations).tobytes()
+        return (tuple(skel.names), np.asarray(skel.parents).tobytes(), np.asarray(skel.offsets).tobytes(),
+                tuple(skel.channels), skel.up_axis, rotations,
+                tuple((int(j), np.asarray(v).tobytes()) for j, v in sorted(skel.end_sites.items())))
+
+    def get(self, skel: Skeleton):
+        found = self._by_skeleton.get(skel)
+        if found is None:
+            key = self._contents(skel)
+            found = self._by_contents.get(key)
+            if found is not None:
+                self._by_contents.move_to_end(key)
+                self._by_skeleton[skel] = found
+        return found
+
+    def put(self, skel: Skeleton, value) -> None:
+        self._by_skeleton[skel] = value
+        self._by_contents[self._contents(skel)] = value
+        while len(self._by_contents) > self.SIZE:
+            self._by_contents.popitem(last=False)
+
+
+# Found once per skeleton, unless the reference pose decided which leg is the left one.
+_FOOT_RIGS = _SkeletonCache()
 
 
 def _foot_rig(motion: Motion) -> _FootRig:
@@ -164,7 +201,7 @@ def _foot_rig(motion: Motion) -> _FootRig:
                    tuple(len(side) for side in smap.foot_points), legs, row[legs],
                    "xyz".index(skel.up_axis))
     if not found.pose_dependent:
-        _FOOT_RIGS[skel] = rig
+        _FOOT_RIGS.put(skel, rig)
     return rig
 
 

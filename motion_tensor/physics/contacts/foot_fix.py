@@ -11,7 +11,7 @@ from ...errors import MotionTensorError
 from ...rotations import axis_angle_quat, quat_angle, quat_apply, quat_conjugate, quat_multiply, swing_between
 from ...skeleton import Motion, Skeleton
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, RELEASE_HEIGHT, RELEASE_SPEED, Floor, _Feet,
-                     _checked_contacts, _contact_points, _feet, _horizontal, _hysteresis, _runs, _touching_speed,
+                     _SkeletonCache, _checked_contacts, _contact_points, _feet, _horizontal, _hysteresis, _runs, _touching_speed,
                      _with_ancestors)
 
 __all__ = ["BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH", "KNEE_BEND",
@@ -220,11 +220,26 @@ def _common_part(values: np.ndarray) -> np.ndarray:
     return np.where(same, smaller, 0.0)
 
 
+# Per skeleton, its legs' hinges per choice of legs (the reference pose may pick the left one).
+_HINGES = _SkeletonCache()
+
+
 def _hinge_knees(skel: Skeleton, legs: np.ndarray) -> dict[int, tuple]:
     """Per knee with exactly one rotation channel: its axis in its parent's frame and the
     sign turning a rotation about it into flexion (the shin moves backwards in the rest
     pose, forwards being ``left x up``, as :func:`motion_tensor.quality.motion_quality`
     measures it)."""
+    known = _HINGES.get(skel)
+    if known is None:
+        known = {}
+        _HINGES.put(skel, known)
+    key = np.asarray(legs).tobytes()
+    if key not in known:
+        known[key] = _found_hinges(skel, legs)
+    return known[key]
+
+
+def _found_hinges(skel: Skeleton, legs: np.ndarray) -> dict[int, tuple]:
     rest = skel.rest_positions()
     up = np.eye(3)["xyz".index(skel.up_axis)]
     forward = np.cross(rest[legs[0, 0]] - rest[legs[1, 0]], up)
@@ -430,139 +445,150 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     drop = np.maximum(0.0, -r_up - np.sqrt(np.maximum(reach ** 2 - r_h2, 0.0)))
     drop = np.where(r_h2 < reach ** 2, np.minimum(drop, MAX_DROP * reach), 0.0).max(axis=0)
     body -= _envelope_above(drop, blend)
-    own_hips, held_goals = hips, goals
+    own_hips = hips
+    # What every solution of the legs shares, whatever share of their hold the feet give up
+    # (the search below solves them once per share it tries): the moved hips, the legs' world
+    # rotations, the knees' axes and flexions.
+    hips = own_hips + body[:, None] * up
+    fallback = ankles + body[:, None] * up
+    start = fallback - hips
+    c = np.sum(start * start, -1) - reach ** 2
+    chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
+    hip_joints, knee_joints, ankle_joints = feet.legs.T
+    world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
+                                  + list(skel.parents[hip_joints]) + list(ankle_joints))
+    hinges = _hinge_knees(skel, feet.legs)
+    left = hips[0] - hips[1]                                          # (F, 3)
+    budget = _own_pop(motion)
+    knees = []
+    for side in range(2):
+        knee = int(knee_joints[side])
+        if knee in hinges:
+            axis_local, sign = hinges[knee]
+            axis = quat_apply(world[:, row[skel.parents[knee]]], axis_local)
+            local = motion.rotations[:, knee]
+            flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
+            flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
+        else:
+            # The knee bends about thigh x shank, turned to the side a knee flexes to: the
+            # body's left (a shank swung back from the thigh turns about it, whichever way
+            # the thigh points).  A leg near straight has a bend axis of no sign, which
+            # would flip from frame to frame and bend the knee backwards in every other
+            # one; below KNEE_BEND the body's axis takes over smoothly.
+            lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
+            bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
+            along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
+                                                                  keepdims=True), 1e-12)
+            straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
+            straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
+            bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
+            room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
+            axis = bent + room[:, None] * straight
+            axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
+            # Then it turns as a hinge about that axis does, never past straight: of the two
+            # solutions the one bending forwards (a turn about thigh x shank bends further).
+            flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
+                                     np.sum(thigh[side] * shank[side], -1))
+            sign = 1.0
+        knees.append((axis, flexion_now, sign))
 
-    def solve(body: np.ndarray, slide: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """The legs' rotations and the root's translation with the root moved by ``body`` and
+    def solve_legs(slide: np.ndarray | None) -> tuple[np.ndarray, list]:
+        """The ankles' goals and per leg its swing and knee bend (world, ``(F, 4)`` each) with
         the held feet giving up the share ``slide`` (per frame) of their horizontal shift."""
-        held = held_goals if slide is None else \
-            held_goals - slide[None, :, None] * _horizontal(feet, held_goals - ankles)
-        hips = own_hips + body[:, None] * up
+        held = goals if slide is None else goals - slide[None, :, None] * _horizontal(feet, goals - ankles)
         # Where a leg still cannot reach, its foot goes part of the way back to its own path
         # (moved with the body): |fallback + k (goal - fallback) - hip| = reach.
-        fallback = ankles + body[:, None] * up
         towards = held - fallback
-        start = fallback - hips
         a = np.maximum(np.sum(towards * towards, -1), 1e-18)
         b = np.sum(towards * start, -1)
-        c = np.sum(start * start, -1) - reach ** 2
         share = np.clip((-b + np.sqrt(np.maximum(b * b - a * c, 0.0))) / a, 0.0, 1.0)
         share = np.clip(_envelope_below(share, blend), 0.0, 1.0)
-        goals = fallback + share[..., None] * towards
-        goals = hips + _soft_reach(goals - hips, thigh + shank, reach)
+        solved = fallback + share[..., None] * towards
+        solved = hips + _soft_reach(solved - hips, thigh + shank, reach)
         # Released feet follow their own path: still never below the floor.
-        lowest = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
-        goals[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
-
-        world, row = _world_rotations(motion, list(feet.legs.ravel()))
-        knee_joints, ankle_joints = feet.legs[:, 1], feet.legs[:, 2]
-        hinges = _hinge_knees(skel, feet.legs)
-        left = hips[0] - hips[1]                                          # (F, 3)
-        budget = _own_pop(motion)
+        lowest = heights.min(axis=-1) + (solved - ankles)[..., feet.up]
+        solved[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
         turns = []
-        for side in range(2):
-            knee = int(knee_joints[side])
-            parent_world = world[:, row[skel.parents[knee]]]
-            if knee in hinges:
-                axis_local, sign = hinges[knee]
-                axis = quat_apply(parent_world, axis_local)
-                local = motion.rotations[:, knee]
-                flexion_now = 2.0 * np.arctan2(local[:, 1:] @ axis_local, local[:, 0])
-                flexion_now = (flexion_now + np.pi) % (2 * np.pi) - np.pi
-            else:
-                # The knee bends about thigh x shank, turned to the side a knee flexes to: the
-                # body's left (a shank swung back from the thigh turns about it, whichever way
-                # the thigh points).  A leg near straight has a bend axis of no sign, which
-                # would flip from frame to frame and bend the knee backwards in every other
-                # one; below KNEE_BEND the body's axis takes over smoothly.
-                lengths = np.linalg.norm(thigh[side], axis=-1) * np.linalg.norm(shank[side], axis=-1)
-                bent = np.cross(thigh[side], shank[side]) / np.maximum(lengths, 1e-12)[:, None]
-                along_thigh = thigh[side] / np.maximum(np.linalg.norm(thigh[side], axis=-1,
-                                                                      keepdims=True), 1e-12)
-                straight = left - np.sum(left * along_thigh, -1, keepdims=True) * along_thigh
-                straight /= np.maximum(np.linalg.norm(straight, axis=-1, keepdims=True), 1e-12)
-                bent *= np.where(np.sum(bent * straight, -1) < 0.0, -1.0, 1.0)[:, None]
-                room = np.maximum(0.0, np.sin(KNEE_BEND) - np.linalg.norm(bent, axis=-1))
-                axis = bent + room[:, None] * straight
-                axis /= np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12)
-                # Then it turns as a hinge about that axis does, never past straight: of the two
-                # solutions the one bending forwards (a turn about thigh x shank bends further).
-                flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
-                                         np.sum(thigh[side] * shank[side], -1))
-                sign = 1.0
-            angle = _knee_turn(thigh[side], shank[side], goals[side] - hips[side], axis,
+        for side, (axis, flexion_now, sign) in enumerate(knees):
+            angle = _knee_turn(thigh[side], shank[side], solved[side] - hips[side], axis,
                                flexion_now, sign)
             angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
             angle = _rate_limited_turn(angle, flexion_now, sign, budget)
             angle = np.where(sign * (flexion_now + angle) >= 0.0, angle, -flexion_now)
             bend = axis_angle_quat(axis, angle)
             leg = quat_apply(bend, shank[side]) + thigh[side]
-            turns.append((swing_between(leg, goals[side] - hips[side]), bend))
+            turns.append((swing_between(leg, solved[side] - hips[side]), bend))
+        return solved, turns
 
-        chains = [(_chain(skel, hip, knee), _chain(skel, knee, ankle)) for hip, knee, ankle in feet.legs]
-        world, row = _world_rotations(motion, [j for pair in chains for chain in pair for j in chain]
-                                      + list(skel.parents[feet.legs[:, 0]]) + list(ankle_joints))
-        new_world = world.copy()
-        for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
-            thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
-            new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
-            new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
-                                                     world[:, shank_rows])
-        # A foot keeps its world orientation near the floor (its roll on a contact, its toe clear of
-        # the floor in a step) but turns with its shank well clear of it: there the ankle took the
-        # shank's whole correction on top of its own motion (+4-6 deg/frame of pop on grab/deposit
-        # reconstructions).
-        clear = heights.min(axis=-1) + (goals - ankles)[..., feet.up]
-        clear = gaussian_filter1d(_smoothstep(np.clip(clear / CLEARANCE - 3.0, 0.0, 1.0)),
-                                  BLEND_SECONDS * fps, axis=-1, mode="nearest")
-        for side, (turn, bend) in enumerate(turns):
-            ankle = row[ankle_joints[side]]
-            spin = quat_multiply(turn, bend)
-            kept, turned = world[:, ankle], quat_multiply(spin, world[:, ankle])
-            turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
-            # Turned, the toe may dip below the floor the kept foot cleared (a 22-frame jog's
-            # foot swinging low, -1.4 cm): the foot turns only as far as its lowest point stays
-            # above the floor there (the turn's share taken as linear in the heights), smoothly.
-            around = feet.points[side] - ankles[side][:, None]
-            kept_low = floor.heights(goals[side][:, None] + around, feet.up).min(axis=-1)
-            turned_low = floor.heights(goals[side][:, None] + quat_apply(spin[:, None], around),
-                                       feet.up).min(axis=-1)
-            dips = turned_low < np.minimum(kept_low, 0.0)
-            allowed = np.where(dips, np.clip(kept_low, 0.0, None)
-                               / np.maximum(kept_low - turned_low, 1e-12), 1.0)
-            share = np.minimum(clear[side], np.clip(_envelope_below(allowed, blend), 0.0, 1.0))
-            mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
-            new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
-        rotations = motion.rotations.copy()
-        for joint in feet.legs.reshape(-1):
-            parent = skel.parents[joint]
-            rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
-                                                new_world[:, row[joint]])
-        return rotations, motion.root_translation + body[:, None] * up
+    def hip_rotations(turns: list) -> np.ndarray:
+        """``(F, 2, 4)`` the hips' local rotations once the legs swing by ``turns``."""
+        return np.stack([quat_multiply(quat_conjugate(world[:, row[skel.parents[hip]]]),
+                                       quat_multiply(turn, world[:, row[hip]]))
+                         for hip, (turn, _) in zip(hip_joints, turns)], axis=1)
 
     # A held foot the body passes fast swings its hip faster than the motion ever does (a 6/8
     # jog reconstruction's foot gliding 1.2-1.5 m/s, held 3-5 frames: the femur 6-8 deg/frame
     # against its own 3-5): there the foot slides as far as brings the hip under its budget.
-    rotations, root = solve(body, _hip_slide(motion, feet.legs[:, 0], solve, body, blend))
-    return motion.copy(rotations=rotations, root_translation=root,
+    solved, turns = _hip_slide(motion, hip_joints, solve_legs, hip_rotations, budget, blend)
+
+    new_world = world.copy()
+    for (thigh_chain, shank_chain), (turn, bend) in zip(chains, turns):
+        thigh_rows, shank_rows = row[thigh_chain], row[shank_chain]
+        new_world[:, thigh_rows] = quat_multiply(turn[:, None], world[:, thigh_rows])
+        new_world[:, shank_rows] = quat_multiply(quat_multiply(turn, bend)[:, None],
+                                                 world[:, shank_rows])
+    # A foot keeps its world orientation near the floor (its roll on a contact, its toe clear of
+    # the floor in a step) but turns with its shank well clear of it: there the ankle took the
+    # shank's whole correction on top of its own motion (+4-6 deg/frame of pop on grab/deposit
+    # reconstructions).
+    clear = heights.min(axis=-1) + (solved - ankles)[..., feet.up]
+    clear = gaussian_filter1d(_smoothstep(np.clip(clear / CLEARANCE - 3.0, 0.0, 1.0)),
+                              BLEND_SECONDS * fps, axis=-1, mode="nearest")
+    for side, (turn, bend) in enumerate(turns):
+        ankle = row[ankle_joints[side]]
+        spin = quat_multiply(turn, bend)
+        kept, turned = world[:, ankle], quat_multiply(spin, world[:, ankle])
+        turned *= np.where(np.sum(kept * turned, -1) < 0.0, -1.0, 1.0)[:, None]
+        # Turned, the toe may dip below the floor the kept foot cleared (a 22-frame jog's
+        # foot swinging low, -1.4 cm): the foot turns only as far as its lowest point stays
+        # above the floor there (the turn's share taken as linear in the heights), smoothly.
+        around = feet.points[side] - ankles[side][:, None]
+        kept_low = floor.heights(solved[side][:, None] + around, feet.up).min(axis=-1)
+        turned_low = floor.heights(solved[side][:, None] + quat_apply(spin[:, None], around),
+                                   feet.up).min(axis=-1)
+        dips = turned_low < np.minimum(kept_low, 0.0)
+        allowed = np.where(dips, np.clip(kept_low, 0.0, None)
+                           / np.maximum(kept_low - turned_low, 1e-12), 1.0)
+        share = np.minimum(clear[side], np.clip(_envelope_below(allowed, blend), 0.0, 1.0))
+        mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
+        new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
+    rotations = motion.rotations.copy()
+    for joint in feet.legs.reshape(-1):
+        parent = skel.parents[joint]
+        rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
+                                            new_world[:, row[joint]])
+    return motion.copy(rotations=rotations, root_translation=motion.root_translation + body[:, None] * up,
                        metadata={**motion.metadata, "foot_skate_fixed": True})
 
 
-def _hip_slide(motion: Motion, hips: np.ndarray, solve, body: np.ndarray, blend: int) -> np.ndarray | None:
-    """``(F,)`` share of the held feet's horizontal shift to give up, per frame (None: none):
-    where ``solve(body)`` turns a hip faster than the motion's own p99 pop plus
+def _hip_slide(motion: Motion, hips: np.ndarray, solve_legs, hip_rotations, budget: float, blend: int
+               ) -> tuple[np.ndarray, list]:
+    """``solve_legs(slide)`` for the share ``slide`` ``(F,)`` of the held feet's horizontal
+    shift to give up, per frame (None: none): where ``solve_legs(None)`` turns a hip
+    (``hip_rotations`` of its turns) faster than ``budget`` (the motion's own p99 pop) plus
     :data:`HIP_POP_ADDED` and than the hip's own step, the least share (in steps of
     :data:`SLIDE_STEP`, eased in and out over ``blend`` frames) with which it no longer does."""
+    solved = solve_legs(None)
     if motion.n_frames < 2:
-        return None
+        return solved
 
-    def steps(rotations):
-        return np.stack([quat_angle(rotations[1:, j], rotations[:-1, j]) for j in hips])
+    def steps(rotations):                                             # (F, 2, 4) -> (2, F - 1)
+        return quat_angle(rotations[1:], rotations[:-1]).T
 
-    limit = np.maximum(_own_pop(motion) + HIP_POP_ADDED, steps(motion.rotations))
-    over = (steps(solve(body)[0]) > limit).any(axis=0)
+    limit = np.maximum(budget + HIP_POP_ADDED, steps(motion.rotations[:, hips]))
+    over = (steps(hip_rotations(solved[1])) > limit).any(axis=0)
     if not over.any():
-        return None
+        return solved
     frames = np.arange(motion.n_frames)
     # Per run of popping steps (step t goes from frame t to t + 1): its frames, eased out
     # either side, the frames it is judged on and its share so far.
@@ -573,13 +599,13 @@ def _hip_slide(motion: Motion, hips: np.ndarray, solve, body: np.ndarray, blend:
                       slice(max(0, start - blend), stop + blend)))
     shares = np.zeros(len(bumps))
     popping = np.ones(len(bumps), dtype=bool)
-    slide = np.zeros(motion.n_frames)
     while popping.any() and shares.min() < 1.0:
         shares = np.where(popping, np.minimum(shares + SLIDE_STEP, 1.0), shares)
         slide = np.max([share * profile for share, (profile, _) in zip(shares, bumps)], axis=0)
-        still = (steps(solve(body, slide)[0]) > limit).any(axis=0)
+        solved = solve_legs(slide)
+        still = (steps(hip_rotations(solved[1])) > limit).any(axis=0)
         popping &= np.array([still[judged].any() for _, judged in bumps]) & (shares < 1.0)
-    return slide
+    return solved
 
 
 def _world_rotations(motion: Motion, joints) -> tuple[np.ndarray, np.ndarray]:
