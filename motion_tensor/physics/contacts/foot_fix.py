@@ -522,9 +522,9 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
 
     def hip_rotations(turns: list) -> np.ndarray:
         """``(F, 2, 4)`` the hips' local rotations once the legs swing by ``turns``."""
-        return np.stack([quat_multiply(quat_conjugate(world[:, row[skel.parents[hip]]]),
-                                       quat_multiply(turn, world[:, row[hip]]))
-                         for hip, (turn, _) in zip(hip_joints, turns)], axis=1)
+        swings = np.stack([turn for turn, _ in turns], axis=1)
+        return quat_multiply(quat_conjugate(world[:, row[skel.parents[hip_joints]]]),
+                             quat_multiply(swings, world[:, row[hip_joints]]))
 
     # A held foot the body passes fast swings its hip faster than the motion ever does (a 6/8
     # jog reconstruction's foot gliding 1.2-1.5 m/s, held 3-5 frames: the femur 6-8 deg/frame
@@ -563,10 +563,9 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
         mixed = (1.0 - share)[:, None] * kept + share[:, None] * turned
         new_world[:, ankle] = mixed / np.linalg.norm(mixed, axis=-1, keepdims=True)
     rotations = motion.rotations.copy()
-    for joint in feet.legs.reshape(-1):
-        parent = skel.parents[joint]
-        rotations[:, joint] = quat_multiply(quat_conjugate(new_world[:, row[parent]]),
-                                            new_world[:, row[joint]])
+    leg_joints = feet.legs.reshape(-1)
+    rotations[:, leg_joints] = quat_multiply(quat_conjugate(new_world[:, row[skel.parents[leg_joints]]]),
+                                             new_world[:, row[leg_joints]])
     return motion.copy(rotations=rotations, root_translation=motion.root_translation + body[:, None] * up,
                        metadata={**motion.metadata, "foot_skate_fixed": True})
 
@@ -615,11 +614,16 @@ def _world_rotations(motion: Motion, joints) -> tuple[np.ndarray, np.ndarray]:
     order = _with_ancestors(motion.skeleton, joints)
     row = np.full(motion.skeleton.n_joints, -1)
     row[order] = np.arange(len(order))
-    world = np.empty((motion.n_frames, len(order), 4))
+    # Joints as deep in the tree as each other are turned in one product.
+    depth = np.zeros(len(order), dtype=np.int64)
     for k, joint in enumerate(order):
-        parent = parents[joint]
-        world[:, k] = motion.rotations[:, joint] if parent < 0 else \
-            quat_multiply(world[:, row[parent]], motion.rotations[:, joint])
+        depth[k] = 0 if parents[joint] < 0 else depth[row[parents[joint]]] + 1
+    world = np.empty((motion.n_frames, len(order), 4))
+    world[:, depth == 0] = motion.rotations[:, order[depth == 0]]
+    for level in range(1, int(depth.max(initial=0)) + 1):
+        joints_there = order[depth == level]
+        world[:, depth == level] = quat_multiply(world[:, row[parents[joints_there]]],
+                                                 motion.rotations[:, joints_there])
     return world, row
 
 
