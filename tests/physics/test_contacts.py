@@ -331,20 +331,27 @@ def floor_measure():
     return _contacts_benchmark()
 
 
-def test_feet_on_the_floor_counts_a_hops_apex_as_flight_but_no_hovering_gait(hop_model, floor_measure):
-    # Near a hop's apex the root decelerates at only 0.2-0.5 g: a blurred hop reconstruction
-    # played at its cell's timing, its root 10-13 cm above where it stands and both feet 8-10
-    # cm up, counted as supported and off the floor there (0.30 < 0.33) ...
+def _hop_reconstruction(hop_model, floor_measure, labels: tuple, ranks: dict):
+    """The captures at 30 Hz, the floor reference the benchmark measures them by (toes' rest
+    height, the root's rise, the least share on the floor) and the hop/jog model's ``labels`` cell
+    reconstructed at ``ranks``, played at its cell's timing."""
     from motion_tensor.preprocess import resample
     from motion_tensor.tensor.timing import retime
     clips, model = hop_model
     sources = [resample(c, fps=30.0) for c in clips]
-    rest, rise, source = floor_measure.floor_reference(sources)
     tensor = model.tensor
-    cell = next(cell for cell in tensor.cells()
-                if tuple(tensor.cell_labels(cell).values()) == ("dg", "hopBothLegs1hops", 3))
-    hop = fix_foot_skate(retime(model.truncate({"frame": 12, "dof": 16}).reconstruct(cell),
-                                tensor.warp_times[(slice(None),) + cell]))
+    cell = next(cell for cell in tensor.cells() if tuple(tensor.cell_labels(cell).values()) == labels)
+    motion = retime(model.truncate(ranks).reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+    return sources, floor_measure.floor_reference(sources), motion
+
+
+def test_feet_on_the_floor_counts_a_hops_apex_as_flight_but_no_hovering_gait(hop_model, floor_measure):
+    # Near a hop's apex the root decelerates at only 0.2-0.5 g: a blurred hop reconstruction
+    # played at its cell's timing, its root 10-13 cm above where it stands and both feet 8-10
+    # cm up, counted as supported and off the floor there (0.30 < 0.33) ...
+    sources, (rest, rise, source), motion = _hop_reconstruction(
+        hop_model, floor_measure, ("dg", "hopBothLegs1hops", 3), {"frame": 12, "dof": 16})
+    hop = fix_foot_skate(motion)
     assert floor_measure.floor_share(hop, rest) < 0.5 * source
     assert floor_measure.floor_share(hop, rest, rise) >= 0.5 * source
     # ... while a jog whose feet hover 3-4 cm, or whose feet and root are both lifted 8 cm,
@@ -382,20 +389,26 @@ def test_jog_reconstructions_stand_on_the_floor_instead_of_hovering(hop_model, f
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
 
 
+def _jog_reconstructions_fixed(hop_model, ranks: dict, timing: bool) -> tuple[list, list]:
+    """The hop/jog model's jog cells reconstructed at ``ranks`` (played at their cells' timing with
+    ``timing``), unfixed and after ``fix_foot_skate``."""
+    from motion_tensor.tensor.timing import retime
+    _, model = hop_model
+    tensor = model.tensor
+    truncated = model.truncate(ranks)
+    jog = [cell for cell in tensor.cells()
+           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
+    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
+               if timing else truncated.reconstruct(cell) for cell in jog]
+    return motions, [fix_foot_skate(m) for m in motions]
+
+
 @pytest.mark.parametrize("timing", [False, True], ids=["as stored", "own timing"])
 def test_fix_adds_no_pop_to_jog_reconstructions(hop_model, timing):
     # A 20/26 jog reconstruction's landing foot is held while it still travels, and the swing
     # between two holds carries a world shift that the folding leg turns into a knee correction
     # going from +17 to -9 deg: the knee popped 2-2.6 deg/frame above the unfixed motion's.
-    from motion_tensor.tensor.timing import retime
-    _, model = hop_model
-    tensor = model.tensor
-    truncated = model.truncate({"frame": 20, "dof": 26})
-    jog = [cell for cell in tensor.cells()
-           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
-    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
-               if timing else truncated.reconstruct(cell) for cell in jog]
-    fixed = [fix_foot_skate(m) for m in motions]
+    motions, fixed = _jog_reconstructions_fixed(hop_model, {"frame": 20, "dof": 26}, timing)
     added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(motions, fixed)]
     assert max(added) <= 2.0
     assert min(motion_quality(f).min_toe_height for f in fixed) >= -0.01
@@ -406,15 +419,7 @@ def test_a_held_foot_the_body_passes_fast_slides_rather_than_popping_the_hip(hop
     # 6/8 jog reconstructions' stance feet glide at 1.2-1.5 m/s under a body at about 1.8 m/s:
     # held for 3-5 frames, the femur turned 6-8 deg/frame against its own 3-5 (p99 pop +2.0 to
     # +3.1 deg/frame on dg/2 and mm/2 as stored, dg/3, mm/2 and tr/1-3 at their timing).
-    from motion_tensor.tensor.timing import retime
-    _, model = hop_model
-    tensor = model.tensor
-    truncated = model.truncate({"frame": 6, "dof": 8})
-    jog = [cell for cell in tensor.cells()
-           if "jogLeftCircle4StepsRstart" in tensor.cell_labels(cell).values()]
-    motions = [retime(truncated.reconstruct(cell), tensor.warp_times[(slice(None),) + cell])
-               if timing else truncated.reconstruct(cell) for cell in jog]
-    fixed = [fix_foot_skate(m) for m in motions]
+    motions, fixed = _jog_reconstructions_fixed(hop_model, {"frame": 6, "dof": 8}, timing)
     added = [motion_quality(f).p99_pop - motion_quality(m).p99_pop for m, f in zip(motions, fixed)]
     assert max(added) <= 2.0
     assert max(motion_quality(f).toe_speed_low for f in fixed) <= 0.229
@@ -425,16 +430,8 @@ def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_mode
     # into the landing at 0.7-1 m/s below the floor: too fast for a contact, they were lifted
     # clear and the root with them, a toe on the floor on 0.29 of its supported frames against
     # 0.33 (half the captures' median).  Braking in the floor, they stand.
-    from motion_tensor.preprocess import resample
-    from motion_tensor.tensor.timing import retime
-    clips, model = hop_model
-    sources = [resample(c, fps=30.0) for c in clips]
-    rest, rise, source = floor_measure.floor_reference(sources)
-    tensor = model.tensor
-    cell = next(cell for cell in tensor.cells()
-                if tuple(tensor.cell_labels(cell).values()) == ("tr", "hopBothLegs1hops", 2))
-    motion = retime(model.truncate({"frame": 20, "dof": 26}).reconstruct(cell),
-                    tensor.warp_times[(slice(None),) + cell])
+    sources, (rest, rise, source), motion = _hop_reconstruction(
+        hop_model, floor_measure, ("tr", "hopBothLegs1hops", 2), {"frame": 20, "dof": 26})
     fixed = fix_foot_skate(motion)
     assert floor_measure.floor_share(fixed, rest, rise) >= 0.5 * source
     speeds = [q.toe_speed_low for q in (motion_quality(c) for c in sources) if q.toe_speed_low is not None]
@@ -442,18 +439,25 @@ def test_a_hop_reconstruction_stands_on_its_landing_instead_of_hovering(hop_mode
     assert motion_quality(fixed).min_toe_height >= -0.01
 
 
+def _reconstruction(shared_model, labels: tuple, ranks: dict):
+    """A shared model's ``labels`` cell reconstructed at ``ranks``, as stored."""
+    _, model = shared_model
+    tensor = model.tensor
+    cell = next(cell for cell in tensor.cells() if tuple(tensor.cell_labels(cell).values()) == labels)
+    return model.truncate(ranks).reconstruct(cell)
+
+
+def _fixed_adds_no_pop_nor_sinks(motion) -> None:
+    fixed = fix_foot_skate(motion)
+    assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
+    assert motion_quality(fixed).min_toe_height >= -0.01
+
+
 def test_a_foot_well_clear_of_the_floor_turns_with_its_shank(grab_model):
     # A 12/16 reconstruction of bk's third deposit swings its feet high while the fix turns the
     # shank: the ankle kept its foot's world orientation there and took the shank's whole
     # correction on top of its own motion, p99 pop 23.0 -> 29.4 deg/frame.
-    _, model = grab_model
-    tensor = model.tensor
-    cell = next(cell for cell in tensor.cells()
-                if tuple(tensor.cell_labels(cell).values()) == ("bk", "depositFloorR", 3))
-    motion = model.truncate({"frame": 12, "dof": 16}).reconstruct(cell)
-    fixed = fix_foot_skate(motion)
-    assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
-    assert motion_quality(fixed).min_toe_height >= -0.01
+    _fixed_adds_no_pop_nor_sinks(_reconstruction(grab_model, ("bk", "depositFloorR", 3), {"frame": 12, "dof": 16}))
 
 
 def test_a_foot_turned_with_its_shank_keeps_its_toe_above_the_floor(mocap_dir):
@@ -475,11 +479,5 @@ def test_a_foot_taking_off_under_a_jogging_body_is_not_held(hop_model):
     # going 2-3 m/s, slower than STANCE_SHARE of the body's travel: held as a stance for four
     # frames, the leg swung 5-7 cm a frame back to it and the femur popped 10.8 deg/frame
     # against its own 3.8 (p99 pop 6.7 -> 9.8).  Beyond STANCE_SPEED the foot is taking off.
-    _, model = hop_model
-    tensor = model.tensor
-    cell = next(cell for cell in tensor.cells()
-                if tuple(tensor.cell_labels(cell).values()) == ("tr", "jogLeftCircle4StepsRstart", 2))
-    motion = model.truncate({"frame": 6, "dof": 8}).reconstruct(cell)
-    fixed = fix_foot_skate(motion)
-    assert motion_quality(fixed).p99_pop <= motion_quality(motion).p99_pop + 2.0
-    assert motion_quality(fixed).min_toe_height >= -0.01
+    _fixed_adds_no_pop_nor_sinks(
+        _reconstruction(hop_model, ("tr", "jogLeftCircle4StepsRstart", 2), {"frame": 6, "dof": 8}))
