@@ -18,7 +18,7 @@ from .rotations import euler_to_quat, quat_apply, quat_conjugate, quat_multiply,
 from .skeleton import Skeleton
 
 __all__ = ["dof_axes", "dof_error", "constrained_joints", "dof_violation", "subtree", "hinge_angle", "dof_interpolate",
-           "hinges_reversed", "bending_hinges", "BENT"]
+           "bending_hinges", "BENT"]
 
 #: Degrees about its axis from which a 1-DOF joint counts as bent one way: within it a joint may
 #: read either sign (elbows and fingers hyperextend by up to ~10°; HDM05 elbows pass -1° when they
@@ -87,23 +87,6 @@ def dof_violation(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray) 
             excess = dof_error(skeleton, joint, new[:, joint]) - dof_error(skeleton, joint, old[:, joint])
             worst = max(worst, float(excess.max(initial=0.0)))
     return worst
-
-
-def hinges_reversed(skeleton: Skeleton, joints, new: np.ndarray, old: np.ndarray) -> list[int]:
-    """The 1-DOF ``joints`` whose angle about their axis ``new`` rotations ``(F, J, 4)`` turn to the
-    other sign in most of the frames where ``old`` holds them bent (beyond :data:`BENT`).
-
-    Half a turn about the bone above a hinge keeps the limb's points only with the hinge's angle
-    negated (``R_y(π) R_x(θ) R_y(π)⁻¹ = R_x(−θ)``): an elbow bent 30° then reads −30°, bent backwards.
-    A turn that does that is not a calibration nor a repair: the capture's hinge is the body's.
-    """
-    reversed_joints = []
-    for joint in bending_hinges(skeleton, joints):
-        before, after = hinge_angle(skeleton, joint, old[:, joint]), hinge_angle(skeleton, joint, new[:, joint])
-        bent = np.abs(before) > BENT
-        if bent.any() and np.mean(np.sign(after[bent]) != np.sign(before[bent])) > 0.5:
-            reversed_joints.append(int(joint))
-    return reversed_joints
 
 
 def bending_hinges(skeleton: Skeleton, joints) -> list[int]:

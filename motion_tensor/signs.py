@@ -138,7 +138,9 @@ class _LimbPlan:
             level = below
         ends = [j for j in sorted(skeleton.end_sites) if j in row]
         self.tips = ([row[j] for j in ends], np.stack([skeleton.end_sites[j] for j in ends])) if ends else None
-        # hinges_reversed and dof_violation against the captured clip, its side computed once
+        # The hinges bent in the captured clip and their sides, and its DOF errors, found once for the
+        # trials' checks: half a turn about the bone above a hinge keeps the limb's points only with
+        # the hinge's angle negated (R_y(π) R_x(θ) R_y(π)⁻¹ = R_x(−θ)), an elbow bent 30° then -30°.
         self.hinges = []
         for j in bending_hinges(skeleton, joints):
             before = hinge_angle(skeleton, j, original[:, j])
@@ -168,10 +170,10 @@ class _Score:
         plan, q, skeleton = self.plan, self.q, self.plan.limb.skeleton
         while len(self._parts) <= k:
             n = len(self._parts)
-            if n == 0:   # hinges_reversed against the captured clip
+            if n == 0:   # a hinge bent the other way in most frames the captured clip holds it bent
                 value = any(np.mean(np.sign(hinge_angle(skeleton, j, q[:, j])[bent]) != sign) > 0.5
                             for j, bent, sign in plan.hinges)
-            elif n == 1:   # dof_violation against the captured clip
+            elif n == 1:   # dof_violation against the captured clip, its side found once
                 worst = 0.0
                 for j, before in plan.dof_errors:
                     worst = max(worst, float((dof_error(skeleton, j, q[:, j]) - before).max(initial=0.0)))

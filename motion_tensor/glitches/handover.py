@@ -86,7 +86,7 @@ def twist_axes(skeleton: Skeleton) -> np.ndarray:
     that axis, so that a change of its twist keeps it on its channel; knees, elbows, fingers and
     2-DOF joints do not twist.
     """
-    found = skeleton.__dict__.setdefault("_twist_axes", None)
+    found = skeleton.__dict__.get("_twist_axes")
     if found is not None:
         return found
     bones = bone_axes(skeleton)

@@ -151,9 +151,10 @@ class _Repair:
 
     def _bent_back(self, before: np.ndarray, after: np.ndarray, span: _Span) -> bool:
         """Whether ``after`` bends a knee or an elbow of ``span``'s limb, inside the glitch, the other
-        way than the rest of the clip bends it (:func:`hinges_reversed`, against the sign the clip
-        holds it at outside the glitch: inside, the capture may have it backwards, as
-        HDM_bk_depositFloorR_007's knee at -153° under its flipped thigh)."""
+        way than the rest of the clip bends it, in most of the frames either holds it bent (beyond
+        :data:`~motion_tensor.joint_dofs.BENT`): against the sign the clip holds it at outside the
+        glitch, since inside the capture may have it backwards, as HDM_bk_depositFloorR_007's knee at
+        -153° under its flipped thigh."""
         outside = np.ones(len(before), bool)
         outside[span.start:span.stop] = False
         inside = after[span.start:span.stop]
