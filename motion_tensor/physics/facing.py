@@ -98,9 +98,10 @@ def _hip_axes(motion: Motion, hips) -> np.ndarray | None:
     # Only the hips' chains go through the kinematics: a pass costs per tree level, and the
     # chains end two levels down where the whole body has ten (HDM05).  Each point is computed
     # by the same operations on the same values as in the whole body's pass, so bit for bit.
-    chain = Motion(skel, motion.fps, motion.root_translation, motion.rotations[:, joints],
+    rotations = motion.rotations[:, joints]
+    chain = Motion(skel, motion.fps, motion.root_translation, rotations,
                    offsets=None if motion.offsets is None else motion.offsets[:, joints])
-    chain.rotations = motion.rotations[:, joints]   # unit already: normalising again moves last bits
+    chain.rotations = rotations   # unit already: the constructor's normalising again moves last bits
     positions = np.moveaxis(chain.positions(end_sites=ends), 1, 0)     # (J + E, F, 3)
     return _point(positions, columns, hips[0]) - _point(positions, columns, hips[1])
 
