@@ -25,7 +25,8 @@ def source_times(source: Motion, warped: Motion, n_frames: int) -> np.ndarray:
 
     ``warped`` is ``source`` after alignment: its ``metadata["warping_times"]``
     (the smooth time map :func:`~motion_tensor.warping.align.warp_to_reference`
-    sampled it along) gives the source frame of each of its frames.  A
+    sampled it along) gives the source frame at each of the reference's frames
+    (more than ``warped``'s when it was aligned at a lower rate, ``align_motions(fps=)``).  A
     custom alignment may give only a ``"warping_path"`` pairing source frames
     with its frames: source frames averaged into one frame then count at
     their mean, except at the ends, which are the clip's first and last
@@ -46,7 +47,6 @@ def source_times(source: Motion, warped: Motion, n_frames: int) -> np.ndarray:
         frame_of[[0, -1]] = path[[0, -1], 0]   # the path's ends: the curve spans the whole clip
         rises = np.flatnonzero(np.r_[True, np.diff(frame_of) > 0])
         frame_of = np.interp(np.arange(warped.n_frames), rises, frame_of[rises])
-    # a clip aligned at a lower rate than its reference's keeps the time map at the reference's frames
     positions = np.linspace(0.0, len(frame_of) - 1, n_frames)
     return np.interp(positions, np.arange(len(frame_of)), frame_of) / source.fps
 
