@@ -33,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..rotations import quat_apply, quat_normalize
-from ..skeleton import Motion, Skeleton
+from ..skeleton import Motion
+from .contacts.detect import _cut, _with_ancestors
 from .landmarks import END_SITE_SUFFIX, BodyPoint, find_landmarks, side_and_part
 
 __all__ = ["facing_direction", "facing_directions", "heading_angle", "rest_forward", "up_rotation"]
@@ -116,18 +117,9 @@ def _hip_chain(skeleton, hips) -> tuple:
         names = set(skeleton.names)
         tips = {skeleton.index(ref.removesuffix(END_SITE_SUFFIX)) for ref in references
                 if ref not in names}
-        needed = tips | {skeleton.index(ref) for ref in references if ref in names}
-        for j in sorted(needed, reverse=True):
-            while j > 0:
-                j = int(skeleton.parents[j])
-                needed.add(j)
-        joints = np.array(sorted(needed), dtype=np.int64)
-        row = {int(j): k for k, j in enumerate(joints)}
-        ends = sorted(row[j] for j in tips)
-        chain = Skeleton([skeleton.names[j] for j in joints],
-                         [-1] + [row[int(skeleton.parents[j])] for j in joints[1:]],
-                         skeleton.offsets[joints], up_axis=skeleton.up_axis,
-                         end_sites={row[j]: skeleton.end_sites[j] for j in tips if j in skeleton.end_sites})
+        joints = _with_ancestors(skeleton, tips | {skeleton.index(ref) for ref in references if ref in names})
+        chain, row = _cut(skeleton, joints)
+        ends = sorted(int(row[j]) for j in tips)
         columns = {skeleton.names[j]: k for k, j in enumerate(joints)}
         for k, j in enumerate(ends):
             columns[chain.names[j] + END_SITE_SUFFIX] = len(joints) + k
