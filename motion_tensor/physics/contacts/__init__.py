@@ -19,19 +19,21 @@ near the floor, the lowest toe, knees off their hinge).
 
 :func:`fix_foot_skate` finds the contacts on the motion itself (the caller's,
 e.g. a synthesis's source cells, add frames where the foot is low and slow
-enough to stand; a blurred gait's stance foot, the lower foot going slower than
-the body passes over it (up to a take-off's STANCE_SPEED) or at its slowest,
-stands too),
-holds each planted foot at its place with its lowest point
-on the floor, lifts feet that would end below the floor and free feet that
-travel over it (as they move once shifted) clear of it, and solves the legs by two-bone IK whose knee turns about its
-hinge when it has one rotation channel (never past straight).  The root keeps
-its path across the floor: held feet never pull the body back; where a leg
-cannot reach, the body sinks a little, then the foot is released smoothly.
-Every correction fades in and out over :data:`BLEND_SECONDS`, and a knee's correction
-turns it no faster than the motion's own p99 pop wherever its own motion does not.  Only the hip,
-knee and ankle rotations and the root translation change; the feet keep their
-world orientation and the upper body its joint rotations.
+enough to stand; a blurred gait's stance foot stands too: the lower foot going
+slower than the body passes over it, up to :data:`STANCE_SPEED`, at its slowest,
+or braking in the floor).  It holds each planted foot at its place with its
+lowest point on the floor, lifts feet that would end below the floor and free
+feet that travel over it (as they move once shifted) clear of it, and solves the
+legs by two-bone IK whose knee turns about its hinge when it has one rotation
+channel (never past straight).  The root keeps its path across the floor: held
+feet never pull the body back; where a leg cannot reach, the body sinks a
+little, then the foot is released smoothly, and where holding it would turn the
+hip faster than the motion's own p99 pop (plus :data:`HIP_POP_ADDED`) it slides
+just enough.  Every correction fades in and out over :data:`BLEND_SECONDS`, and
+a knee's correction turns it no faster than that pop wherever its own motion
+does not.  Only the hip, knee and ankle rotations and the root translation
+change; the feet keep their world orientation near the floor (turning with the
+shank well clear of it) and the upper body its joint rotations.
 
 :func:`find_floor` finds the floor a capture stands on (a plane through its
 resting feet: a capture floor may sit above height 0 or tilt); ``retarget(...,
@@ -53,15 +55,13 @@ Examples
 
 from .detect import (CONTACT_HEIGHT, CONTACT_SPEED, MIN_CONTACT, MIN_SLOPE_SPAN, RELEASE_HEIGHT, RELEASE_SPEED,
                      Floor, blended_contacts, cell_contacts, find_floor, foot_contacts, foot_skate)
-from .foot_fix import (BLEND_SECONDS, BODY_SMOOTHING, CATCH_UP_SPEED, CLEARANCE, HEIGHT_SMOOTHING, KNEE_BEND,
-                       KNEE_SMOOTHING, MAX_DROP, MIN_SWING, SOFT_REACH, STANCE_HEIGHT, STANCE_SHARE, STANCE_SPEED,
-                       TOUCH_LIFT, HIP_POP_ADDED, SLIDE_STEP, fix_foot_skate)
+from .foot_fix import (BLEND_SECONDS, BODY_SMOOTHING, CATCH_UP_SPEED, CLEARANCE, HEIGHT_SMOOTHING, HIP_POP_ADDED,
+                       KNEE_BEND, KNEE_SMOOTHING, MAX_DROP, MIN_SWING, SLIDE_STEP, SOFT_REACH, STANCE_HEIGHT,
+                       STANCE_SHARE, STANCE_SPEED, TOUCH_LIFT, fix_foot_skate)
 
 __all__ = ["CONTACT_HEIGHT", "CONTACT_SPEED", "RELEASE_HEIGHT", "RELEASE_SPEED", "MIN_CONTACT",
            "BLEND_SECONDS", "CATCH_UP_SPEED", "MAX_DROP", "MIN_SWING", "CLEARANCE", "SOFT_REACH",
            "MIN_SLOPE_SPAN", "KNEE_BEND", "KNEE_SMOOTHING", "BODY_SMOOTHING", "HEIGHT_SMOOTHING",
            "TOUCH_LIFT", "STANCE_HEIGHT", "STANCE_SHARE", "STANCE_SPEED", "HIP_POP_ADDED",
-           "SLIDE_STEP", "Floor", "find_floor", "foot_contacts",
-           "foot_skate",
-           "fix_foot_skate",
+           "SLIDE_STEP", "Floor", "find_floor", "foot_contacts", "foot_skate", "fix_foot_skate",
            "cell_contacts", "blended_contacts"]

@@ -201,7 +201,8 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     below ``floor``: feet are lifted, smoothly.  The root keeps its path across the
     floor; it moves up or down only by what both feet share and where a leg cannot
     reach its foot.  Where even then a leg cannot reach, its foot is released
-    smoothly towards its own path.  The legs are solved by analytic two-bone IK: the
+    smoothly towards its own path; where holding it would turn the hip faster than
+    the motion's own pops, it slides just enough.  The legs are solved by analytic two-bone IK: the
     knee turns about its hinge axis when it has one rotation channel (never past
     straight), else in the leg's own plane; the hip takes the rest.
 
@@ -293,7 +294,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
     hinges = _hinge_knees(skel, feet.legs)
     left = hips[0] - hips[1]                                          # (F, 3)
     budget = _own_pop(motion)
-    knees = []
+    knee_hinges = []
     for side in range(2):
         knee = int(knee_joints[side])
         if knee in hinges:
@@ -323,7 +324,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
             flexion_now = np.arctan2(np.sum(np.cross(thigh[side], shank[side]) * axis, -1),
                                      np.sum(thigh[side] * shank[side], -1))
             sign = 1.0
-        knees.append((axis, flexion_now, sign))
+        knee_hinges.append((axis, flexion_now, sign))
 
     def solve_legs(slide: np.ndarray | None) -> tuple[np.ndarray, list]:
         """The ankles' goals and per leg its swing and knee bend (world, ``(F, 4)`` each) with
@@ -342,7 +343,7 @@ def fix_foot_skate(motion: Motion, contacts: np.ndarray | None = None, *,
         lowest = heights.min(axis=-1) + (solved - ankles)[..., feet.up]
         solved[..., feet.up] += _envelope_above(np.maximum(0.0, -lowest), blend)
         turns = []
-        for side, (axis, flexion_now, sign) in enumerate(knees):
+        for side, (axis, flexion_now, sign) in enumerate(knee_hinges):
             angle = _knee_turn(thigh[side], shank[side], solved[side] - hips[side], axis,
                                flexion_now, sign)
             angle = _low_passed_turn(angle, planted[side], flexion_now, sign, fps)
