@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from rigs import humanoid
+from tolerances import EPS
 
 from motion_tensor.errors import MotionTensorError
 from motion_tensor.physics.contacts import (
@@ -481,3 +482,22 @@ def test_a_foot_taking_off_under_a_jogging_body_is_not_held(hop_model):
     # against its own 3.8 (p99 pop 6.7 -> 9.8).  Beyond STANCE_SPEED the foot is taking off.
     _fixed_adds_no_pop_nor_sinks(
         _reconstruction(hop_model, ("tr", "jogLeftCircle4StepsRstart", 2), {"frame": 6, "dof": 8}))
+
+
+def test_the_knee_rate_limit_matches_its_pairwise_definition_in_linear_memory():
+    # The curve a knee's correction is kept within: per frame t, the least of values[s] plus what
+    # may be gained from s to t over every frame s (and the greatest from below), taken as
+    # running extrema; here against that pairwise table, which needed F x F memory.
+    from motion_tensor.physics.contacts.legs import _nearest_within
+    rng = np.random.default_rng(7)
+    for n_frames in (1, 2, 3, 17, 150):
+        values = np.cumsum(rng.normal(size=(n_frames, 2)), axis=0)
+        cap, own = rng.uniform(0.0, 0.3, (n_frames - 1, 2)), rng.normal(0.0, 0.1, (n_frames - 1, 2))
+        rise = np.concatenate([np.zeros((1, 2)), np.cumsum(cap - own, axis=0)])
+        fall = np.concatenate([np.zeros((1, 2)), np.cumsum(cap + own, axis=0)])
+        later = np.arange(n_frames)[:, None] > np.arange(n_frames)[None, :]
+        room = np.where(later[..., None], rise[:, None] - rise[None, :], fall[None, :] - fall[:, None])
+        expected = 0.5 * ((values[None] + room).min(axis=1) + (values[None] - room.transpose(1, 0, 2)).max(axis=1))
+        scale = max(np.abs(values).max(), np.abs(rise).max(), np.abs(fall).max())
+        # The same sums in another order: a few roundings of numbers of this size apart.
+        assert np.allclose(_nearest_within(values, rise, fall), expected, rtol=0, atol=8 * EPS * scale)

@@ -160,11 +160,16 @@ def _nearest_within(values: np.ndarray, rise: np.ndarray, fall: np.ndarray) -> n
     sums from 0): of the curves keeping to that, the least one never below ``values`` and the
     greatest one never above it meet wherever ``values`` keeps to it already; their mean keeps
     to it too, within half their gap of ``values``."""
-    later = np.arange(len(values))[:, None] > np.arange(len(values))[None, :]   # [t, s]: t after s
-    # Most the value at t can exceed the value at s by: rising from s to t, or falling from t to s.
-    room = np.where(later[..., None], rise[:, None] - rise[None, :], fall[None, :] - fall[:, None])
-    upper = (values[None, :] + room).min(axis=1)
-    lower = (values[None, :] - room.transpose(1, 0, 2)).max(axis=1)
+    # The value at t may exceed the value at s by rise[t] - rise[s] when t comes after s, and by
+    # fall[s] - fall[t] when it does not; the bounds over all s are running extrema (O(F), where
+    # the pairwise table was F x F: 3 GB for a 20 000-frame take).
+    before = values - rise                      # s < t: values[s] - rise[s] + rise[t]
+    from_here = values + fall                   # s >= t: values[s] + fall[s] - fall[t]
+    inf = np.full((1,) + values.shape[1:], np.inf)
+    upper = np.minimum(rise + np.concatenate([inf, np.minimum.accumulate(before, axis=0)[:-1]]),
+                       np.minimum.accumulate(from_here[::-1], axis=0)[::-1] - fall)
+    lower = np.maximum(rise + np.concatenate([np.maximum.accumulate(before[::-1], axis=0)[::-1][1:], -inf]),
+                       np.maximum.accumulate(from_here, axis=0) - fall)
     return 0.5 * (upper + lower)
 
 
