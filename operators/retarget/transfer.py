@@ -25,7 +25,7 @@ from .targets import in_metres, metres_per_unit, target_skeleton
 
 #: The model's tensor (by id, kept alive with it) -> its cells' foot contacts (one model is live at a time).
 _contacts: dict = {}
-#: What following the sliders onto the Retarget panel's rig derives once, while the rig's bones, the
+#: What following the sliders onto the Retarget panel's rig derives once, while the rig's rest pose, the
 #: source, the bone map and the units stand: key -> (rig skeleton, pairs, metres per unit).
 _live_rigs: dict = {}
 
@@ -105,19 +105,17 @@ def feet_summary(before, after, metres_per_unit: float = 1.0) -> str:
 
 def _live_rig(scene, source, target, source_skeleton) -> tuple:
     """``(rig skeleton, pairs, metres per unit)`` the live path keys ``target`` with, derived on the first
-    slider change and again only when the rig's bones, the source, the bone map or the units change (the
-    core's map then shown in the panel, as Retarget shows it)."""
+    slider change and again only when the rig's rest pose (its skeleton, one object while that stands:
+    :func:`.targets.target_skeleton`), the source, the bone map or the units change (the core's map then
+    shown in the panel, as Retarget shows it)."""
     settings = scene.motion_tensor.retarget
-    bones = target.data.bones
-    heads = np.empty(3 * len(bones))
-    bones.foreach_get("head_local", heads)
+    skeleton = target_skeleton(target)
     units = scene.unit_settings
-    key = (target.name, target.data.as_pointer(), heads.tobytes(), source.name, source.data.get(SKELETON_ID_PROPERTY),
-           settings.map_source, settings.map_target, tuple((p.name, p.target_bone) for p in settings.bone_map),
-           tuple(target.matrix_world.to_scale()), units.system, units.scale_length)
+    key = (skeleton, source.name, source.data.get(SKELETON_ID_PROPERTY), settings.map_source, settings.map_target,
+           tuple((p.name, p.target_bone) for p in settings.bone_map), tuple(target.matrix_world.to_scale()),
+           units.system, units.scale_length)
     if key not in _live_rigs:
         _live_rigs.clear()
-        skeleton = target_skeleton(target)
         pairs, how = map_for(scene, source, target, source_skeleton, skeleton)
         if how is not None:
             store_map(scene, source, target, pairs, how)
