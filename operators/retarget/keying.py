@@ -22,7 +22,7 @@ def key_retarget(view_layer, target, result, pairs: dict, name: str, action=None
     in IK with ``rigify_ik``; ``view_layer`` evaluates it once to find how its controls set its bones."""
     keyed = set(pairs.values()) | {result.skeleton.names[0]}  # the mapped joints and the root take keys
     joints = {n: n for n in result.skeleton.names if n in keyed}
-    if from_rest_pose(target, rigify.is_generated_rig):
+    if rigify.is_generated_rig(target):  # rig_id and ORG names, not the rest pose: asked directly
         skeleton = result.skeleton
         plan = from_rest_pose(target, rigify.plan, skeleton, tuple(joints), rigify_ik)
         relation = rigify_solve.relation(view_layer, target, plan, skeleton.rest_positions())
