@@ -64,12 +64,6 @@ def _bone_rest(obj, skeleton: Skeleton) -> _BoneRest:
     return _BoneRest(axes, to_bone, rest, quat_to_matrix(quat_conjugate(to_bone)), skeleton.rest_positions() @ axes.T)
 
 
-def _keyed_rest(obj, skeleton: Skeleton) -> _BoneRest | None:
-    """:func:`_bone_rest` for keying (kept per rest pose by :func:`.armature.from_rest_pose`), None when
-    ``obj`` was not built for ``skeleton``."""
-    return _bone_rest(obj, skeleton) if built_for(obj, skeleton) else None
-
-
 @functools.lru_cache(maxsize=16)
 def _channel_layout(names: tuple, animated_offsets: tuple) -> list[tuple[str, int, str]]:
     """(data_path, index, group) of every F-curve a clip of the joints ``names`` gets, in a fixed order;
@@ -142,9 +136,9 @@ def write_action(obj, motion: Motion, action=None, name: str | None = None, prog
         (clips must outlive being unassigned), assigned to ``obj``; it records ``motion.fps``.
     """
     skeleton = motion.skeleton
-    bone_rest = from_rest_pose(obj, _keyed_rest, skeleton)
-    if bone_rest is None:
+    if not built_for(obj, skeleton):  # the armature's stamp, which the rest-pose key does not hold
         raise ValueError(f"armature {obj.name!r} was not built for the skeleton of motion {motion.name!r}")
+    bone_rest = from_rest_pose(obj, _bone_rest, skeleton)
     # location curves: the root's, and those of joints whose offset the clip moves
     animated = np.zeros(skeleton.n_joints, dtype=bool)
     animated[0] = True
